@@ -1,0 +1,113 @@
+"""Typed errors of elregion.
+
+Every error the library raises on bad input derives from :class:`ElregionError` and from the
+built-in exception that fits it, so callers can catch either. Messages are one line and name
+what is wrong and what would be valid; the CLI prints them as they are and exits with code 2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+
+__all__ = [
+    "ConfigError",
+    "ElregionError",
+    "FloatingBaseError",
+    "FrameNotFound",
+    "InvalidOutputPath",
+    "InvalidParameter",
+    "MalformedURDF",
+    "NoActuatedJoints",
+    "RobotLoadError",
+    "UnknownRobot",
+    "URDFNotFound",
+]
+
+
+def _listing(names: Iterable[str], limit: int = 40) -> str:
+    names = list(names)
+    shown = ", ".join(names[:limit])
+    if len(names) > limit:
+        shown += f", ... ({len(names) - limit} more)"
+    return shown
+
+
+class ElregionError(Exception):
+    """Base class of every error elregion raises on purpose."""
+
+
+class InvalidParameter(ElregionError, ValueError):
+    """A parameter has a wrong type, shape or value.
+
+    Attributes:
+        name: Name of the parameter.
+        value: The offending value.
+    """
+
+    def __init__(self, name: str, value: object, expected: str) -> None:
+        self.name = name
+        self.value = value
+        self.expected = expected
+        super().__init__(f"invalid {name}={value!r}: expected {expected}")
+
+
+class ConfigError(ElregionError, ValueError):
+    """A configuration file is missing, unreadable, malformed or has unknown keys."""
+
+
+class InvalidOutputPath(ElregionError, ValueError):
+    """An output path cannot be written (missing or unwritable folder)."""
+
+
+class RobotLoadError(ElregionError, ValueError):
+    """A robot description cannot be used."""
+
+
+class URDFNotFound(RobotLoadError, FileNotFoundError):
+    """The URDF file does not exist or cannot be read."""
+
+
+class MalformedURDF(RobotLoadError):
+    """The URDF file is not valid XML or not a valid URDF."""
+
+
+class FloatingBaseError(RobotLoadError):
+    """The URDF has a floating (or planar) root joint; only fixed-base robots are supported."""
+
+
+class NoActuatedJoints(RobotLoadError):
+    """The URDF (or the chain to the task frame) has no actuated joint."""
+
+
+class FrameNotFound(ElregionError, LookupError):
+    """A frame name is not in the model.
+
+    Attributes:
+        frame: The requested name.
+        frames: The frames that exist.
+    """
+
+    def __init__(self, frame: str, frames: Sequence[str]) -> None:
+        self.frame = frame
+        self.frames = list(frames)
+        super().__init__(f"unknown frame {frame!r}; frames are: {_listing(self.frames)}")
+
+    def __str__(self) -> str:  # LookupError would quote the message otherwise
+        return str(self.args[0])
+
+
+class UnknownRobot(ElregionError, LookupError):
+    """A robot name is not known to example-robot-data (or the bundled robots).
+
+    Attributes:
+        name: The requested name.
+        names: The names that exist.
+    """
+
+    def __init__(self, name: str, names: Sequence[str]) -> None:
+        self.name = name
+        self.names = list(names)
+        super().__init__(f"unknown robot {name!r}; known robots are: {_listing(self.names, 80)}")
+
+    def __str__(self) -> str:
+        return str(self.args[0])

@@ -1,0 +1,93 @@
+"""Shared fixtures: the bundled exoskeleton, UR5 and Panda, and URDFs a new user might bring."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from elregion import Robot
+
+ROOT = Path(__file__).resolve().parents[1]
+EXO_URDF = ROOT / "robots" / "exo2dof" / "exo2dof.urdf"
+
+
+def planar_urdf(
+    lengths: list[float],
+    *,
+    name: str = "planar",
+    offsets: list[float] | None = None,
+    axis: str = "0 0 1",
+    masses: list[float] | None = None,
+    limit: float = np.pi,
+    joint_type: str = "revolute",
+) -> str:
+    """URDF text of a planar serial arm with revolute joints about ``axis``.
+
+    ``offsets`` are joint-angle offsets built into the joint origins (rotation about the axis), as
+    a real URDF often has; the tool frame sits at the end of the last link.
+    """
+    offsets = offsets or [0.0] * len(lengths)
+    masses = masses or [1.0] * len(lengths)
+    ax = [float(a) for a in axis.split()]
+    parts = [f'<?xml version="1.0"?>\n<robot name="{name}">', '<link name="base"/>']
+    parent, prev_len = "base", 0.0
+    for i, (length, off, m) in enumerate(zip(lengths, offsets, masses), start=1):
+        rpy = " ".join(f"{a * off:.12g}" for a in ax)
+        limit_tag = (
+            f'<limit lower="{-limit}" upper="{limit}" effort="50" velocity="5"/>'
+            if joint_type != "continuous"
+            else '<limit effort="50" velocity="5"/>'
+        )
+        parts.append(
+            f'<joint name="j{i}" type="{joint_type}"><parent link="{parent}"/>'
+            f'<child link="l{i}"/><origin xyz="{prev_len} 0 0" rpy="{rpy}"/>'
+            f'<axis xyz="{axis}"/>{limit_tag}</joint>'
+        )
+        iyy = m * length**2 / 12
+        parts.append(
+            f'<link name="l{i}"><inertial><origin xyz="{length / 2} 0 0"/><mass value="{m}"/>'
+            f'<inertia ixx="1e-4" ixy="0" ixz="0" iyy="{iyy}" iyz="0" izz="{iyy}"/></inertial>'
+            f'<visual><origin xyz="{length / 2} 0 0" rpy="0 1.5707963 0"/>'
+            f'<geometry><cylinder radius="0.02" length="{length}"/></geometry></visual></link>'
+        )
+        parent, prev_len = f"l{i}", length
+    parts.append(
+        f'<joint name="tool_joint" type="fixed"><parent link="{parent}"/><child link="tool"/>'
+        f'<origin xyz="{prev_len} 0 0"/></joint><link name="tool"/>'
+    )
+    parts.append("</robot>")
+    return "\n".join(parts)
+
+
+@pytest.fixture(scope="session")
+def exo() -> Robot:
+    return Robot.from_urdf(EXO_URDF)
+
+
+@pytest.fixture(scope="session")
+def ur5() -> Robot:
+    return Robot.from_name("ur5")
+
+
+@pytest.fixture(scope="session")
+def panda() -> Robot:
+    return Robot.from_name("panda")
+
+
+@pytest.fixture()
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20261213)
+
+
+@pytest.fixture()
+def write_urdf(tmp_path: Path):
+    """Write URDF text to a temporary file and return its path."""
+
+    def _write(text: str, name: str = "robot.urdf") -> Path:
+        path = tmp_path / name
+        path.write_text(text)
+        return path
+
+    return _write

@@ -1,0 +1,295 @@
+"""Robot layer: the paper's kinematics, Pinocchio's dynamics identities, derivatives, bad URDFs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import elregion
+from elregion import Robot
+from tests.conftest import EXO_URDF, planar_urdf
+
+L1, L2 = 0.27, 0.34
+H = 1e-6
+
+
+def random_states(robot: Robot, rng: np.random.Generator, k: int = 5):
+    for _ in range(k):
+        q = rng.uniform(robot.sample_lower, robot.sample_upper)
+        dq = rng.normal(size=robot.n)
+        yield q, dq
+
+
+# ----------------------------------------------------------------------------- the exoskeleton
+def test_exo_loads_with_paper_geometry(exo: Robot) -> None:
+    assert exo.joint_names == ["q1", "q2"]
+    assert exo.frame == "tool"
+    assert exo.task.kind == "position"
+    assert exo.task.axes == ("x", "z")
+    np.testing.assert_allclose(exo.effort, [40.0, 40.0])
+    np.testing.assert_allclose(exo.lower, [-np.pi, -np.pi])
+    np.testing.assert_allclose(exo.upper, [np.pi, np.pi])
+    p, _ = exo.frame_pose(np.zeros(2))
+    np.testing.assert_allclose(p, [L1 + L2, 0.0, 0.0], atol=1e-12)
+
+
+def test_exo_urdf_numbers_match_its_readme(exo: Robot) -> None:
+    masses = [exo.model.inertias[i].mass for i in (1, 2)]
+    np.testing.assert_allclose(masses, [2.1, 1.65])
+    np.testing.assert_allclose(exo.model.inertias[1].lever, [0.436 * L1, 0, 0], atol=1e-5)
+    np.testing.assert_allclose(exo.model.inertias[2].lever, [0.682 * L2, 0, 0], atol=1e-5)
+    np.testing.assert_allclose(
+        exo.model.inertias[1].inertia[2, 2], 2.1 * (0.322 * L1) ** 2, rtol=1e-4
+    )
+    np.testing.assert_allclose(
+        exo.model.inertias[2].inertia[2, 2], 1.65 * (0.468 * L2) ** 2, rtol=1e-4
+    )
+
+
+def test_exo_jacobian_is_paper_eq7(exo: Robot, rng: np.random.Generator) -> None:
+    for q, _ in random_states(exo, rng, 20):
+        q1, q2 = q
+        expected = np.array(
+            [
+                [-L1 * np.sin(q1) - L2 * np.sin(q1 + q2), -L2 * np.sin(q1 + q2)],
+                [L1 * np.cos(q1) + L2 * np.cos(q1 + q2), L2 * np.cos(q1 + q2)],
+            ]
+        )
+        J = exo.jacobian(q)
+        np.testing.assert_allclose(J, expected, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.det(J), L1 * L2 * np.sin(q2), atol=1e-12)
+
+
+def test_exo_gravity_loads_both_joints(exo: Robot) -> None:
+    G = exo.gravity(np.array([0.0, 0.0]))
+    # Arm horizontal: both joints hold the weight of what lies beyond them.
+    g = 9.81
+    expected_elbow = 1.65 * g * 0.682 * L2
+    expected_shoulder = 2.1 * g * 0.436 * L1 + 1.65 * g * (L1 + 0.682 * L2)
+    np.testing.assert_allclose(G, [expected_shoulder, expected_elbow], rtol=1e-3)
+    # Hanging straight down: no gravity torque.
+    np.testing.assert_allclose(exo.gravity(np.array([-np.pi / 2, 0.0])), 0.0, atol=1e-12)
+
+
+def test_exo_pose_task_is_planar(exo: Robot) -> None:
+    pose = Robot.from_urdf(EXO_URDF, task="pose")
+    assert pose.task.axes == ("x", "z", "ry")
+    assert pose.task.dim == 3
+
+
+# ----------------------------------------------------------------------------- identities
+@pytest.fixture(params=["exo", "ur5", "panda", "ur5_position", "panda_position"])
+def any_robot(request, exo, ur5, panda) -> Robot:
+    if request.param == "ur5_position":
+        return Robot.from_name("ur5", task="position")
+    if request.param == "panda_position":
+        return Robot.from_name("panda", task="position")
+    return {"exo": exo, "ur5": ur5, "panda": panda}[request.param]
+
+
+def test_mdot_minus_2c_is_skew_symmetric(any_robot: Robot, rng: np.random.Generator) -> None:
+    for q, dq in random_states(any_robot, rng):
+        h = 1e-6
+        Mdot = (any_robot.mass_matrix(q + h * dq) - any_robot.mass_matrix(q - h * dq)) / (2 * h)
+        S = Mdot - 2 * any_robot.coriolis(q, dq)
+        np.testing.assert_allclose(S, -S.T, atol=1e-6)
+
+
+def test_dynamics_terms_equal_rnea(any_robot: Robot, rng: np.random.Generator) -> None:
+    for q, dq in random_states(any_robot, rng):
+        ddq = rng.normal(size=any_robot.n)
+        t = any_robot.update(q, dq)
+        np.testing.assert_allclose(t.M, t.M.T, atol=0)
+        assert np.all(np.linalg.eigvalsh(t.M) > 0)
+        np.testing.assert_allclose(
+            t.M @ ddq + t.C @ dq + t.G, any_robot.inverse_dynamics(q, dq, ddq), atol=1e-9
+        )
+        # aba inverts rnea
+        tau = any_robot.inverse_dynamics(q, dq, ddq)
+        np.testing.assert_allclose(any_robot.forward_dynamics(q, dq, tau), ddq, atol=1e-8)
+
+
+def test_jacobian_matches_finite_differences(any_robot: Robot, rng: np.random.Generator) -> None:
+    for q, dq in random_states(any_robot, rng):
+        t = any_robot.update(q, dq, dynamics=False)
+        # Position rows: derivative of the position; orientation rows: L * log(R(q+h) R(q-h)^T)/2h.
+        p1, R1 = any_robot.frame_pose(q + H * dq)
+        p0, R0 = any_robot.frame_pose(q - H * dq)
+        fd = any_robot.task_error(p1, R1, p0, R0) / (2 * H)
+        np.testing.assert_allclose(t.J @ dq, fd, atol=1e-6)
+
+
+def test_jacobian_dot_matches_finite_differences(
+    any_robot: Robot, rng: np.random.Generator
+) -> None:
+    for q, dq in random_states(any_robot, rng):
+        dJ = any_robot.update(q, dq, dynamics=False).dJ
+        fd = (any_robot.jacobian(q + H * dq) - any_robot.jacobian(q - H * dq)) / (2 * H)
+        np.testing.assert_allclose(dJ, fd, atol=1e-5)
+
+
+def test_kinematic_hessian_layout_matches_finite_differences(
+    any_robot: Robot, rng: np.random.Generator
+) -> None:
+    for q, _ in random_states(any_robot, rng, 3):
+        Hs = any_robot.kinematic_hessian(q)
+        assert Hs.shape == (any_robot.task.dim, any_robot.n, any_robot.n)
+        for k in range(any_robot.n):
+            e = np.zeros(any_robot.n)
+            e[k] = H
+            fd = (any_robot.jacobian(q + e) - any_robot.jacobian(q - e)) / (2 * H)
+            np.testing.assert_allclose(Hs[:, :, k], fd, atol=1e-5)
+
+
+def test_mass_scale_changes_dynamics_not_kinematics(exo: Robot) -> None:
+    heavy = exo.with_mass_scale(1.2)
+    q = np.array([0.3, 0.7])
+    np.testing.assert_allclose(heavy.gravity(q), 1.2 * exo.gravity(q), rtol=1e-12)
+    np.testing.assert_allclose(heavy.mass_matrix(q), 1.2 * exo.mass_matrix(q), rtol=1e-12)
+    np.testing.assert_allclose(heavy.jacobian(q), exo.jacobian(q))
+    assert heavy.mass_scale == pytest.approx(1.2)
+    assert exo.mass_scale == 1.0
+    with pytest.raises(elregion.InvalidParameter, match="mass scale"):
+        exo.with_mass_scale(0.0)
+
+
+# ----------------------------------------------------------------------------- reduction and frames
+def test_ur5_and_panda_default_frames_and_locking(ur5: Robot, panda: Robot) -> None:
+    assert ur5.frame == "tool0" and ur5.n == 6
+    assert panda.frame == "panda_hand_tcp"
+    assert panda.n == 7  # the fingers do not move the hand: locked out
+    assert all("finger" not in j for j in panda.joint_names)
+    assert ur5.task.kind == "pose" and ur5.task.dim == 6  # 6 joints or more: pose by default
+
+
+def test_lock_reduces_the_model() -> None:
+    robot = Robot.from_name("ur5", lock=["wrist_3_joint"], task="position")
+    assert robot.n == 5
+    assert "wrist_3_joint" not in robot.joint_names
+    with pytest.raises(elregion.InvalidParameter, match="lock"):
+        Robot.from_name("ur5", lock=["no_such_joint"])
+
+
+def test_unknown_frame_lists_frames() -> None:
+    with pytest.raises(elregion.FrameNotFound) as info:
+        Robot.from_urdf(EXO_URDF, frame="gripper")
+    assert "tool" in info.value.frames
+    assert "unknown frame 'gripper'" in str(info.value)
+    assert "forearm" in str(info.value)
+    assert isinstance(info.value, LookupError)
+
+
+def test_unknown_robot_lists_names() -> None:
+    with pytest.raises(elregion.UnknownRobot) as info:
+        Robot.from_name("ur55")
+    assert "ur5" in info.value.names and "exo2dof" in info.value.names
+    assert "unknown robot 'ur55'" in str(info.value)
+
+
+def test_floating_base_robot_by_name_is_refused() -> None:
+    with pytest.raises(elregion.FloatingBaseError, match="floating base"):
+        Robot.from_name("go1")
+
+
+def test_bundled_exo_by_name(exo: Robot) -> None:
+    robot = Robot.from_name("exo2dof")
+    assert robot.name == "exo2dof"
+    np.testing.assert_allclose(
+        robot.jacobian(np.array([0.1, 0.2])), exo.jacobian(np.array([0.1, 0.2]))
+    )
+
+
+def test_repr_names_the_robot(exo: Robot) -> None:
+    text = repr(exo)
+    assert "exo2dof" in text and "tool" in text and "position(x, z)" in text
+
+
+def test_check_configuration(exo: Robot) -> None:
+    np.testing.assert_allclose(exo.check_configuration([0.1, 0.2]), [0.1, 0.2])
+    with pytest.raises(elregion.InvalidParameter, match="2 values"):
+        exo.check_configuration([0.1, 0.2, 0.3])
+    with pytest.raises(elregion.InvalidParameter, match="outside"):
+        exo.check_configuration([0.1, 4.0])
+    with pytest.raises(elregion.InvalidParameter, match="finite"):
+        exo.check_configuration([0.1, float("nan")])
+
+
+# ----------------------------------------------------------------------------- bad URDFs
+def test_missing_urdf(tmp_path) -> None:
+    with pytest.raises(elregion.URDFNotFound, match="not found") as info:
+        Robot.from_urdf(tmp_path / "nope.urdf")
+    assert isinstance(info.value, FileNotFoundError)
+
+
+def test_urdf_path_is_a_folder(tmp_path) -> None:
+    with pytest.raises(elregion.URDFNotFound, match="not a file"):
+        Robot.from_urdf(tmp_path)
+
+
+def test_malformed_xml(write_urdf) -> None:
+    path = write_urdf("<robot name='x'><link name='a'></robot>")
+    with pytest.raises(elregion.MalformedURDF, match="malformed XML"):
+        Robot.from_urdf(path)
+
+
+def test_xml_that_is_not_urdf(write_urdf) -> None:
+    with pytest.raises(elregion.MalformedURDF, match="not a URDF"):
+        Robot.from_urdf(write_urdf("<sdf version='1.6'/>"))
+
+
+def test_invalid_urdf_structure(write_urdf) -> None:
+    text = planar_urdf([0.3, 0.2]).replace('<parent link="l1"/>', '<parent link="missing_link"/>')
+    with pytest.raises(elregion.MalformedURDF):
+        Robot.from_urdf(write_urdf(text))
+
+
+def test_floating_joint_is_refused(write_urdf) -> None:
+    text = planar_urdf([0.3, 0.2]).replace('name="j1" type="revolute"', 'name="j1" type="floating"')
+    with pytest.raises(elregion.FloatingBaseError, match="floating joint 'j1'"):
+        Robot.from_urdf(write_urdf(text))
+
+
+def test_no_actuated_joints(write_urdf) -> None:
+    text = planar_urdf([0.3, 0.2]).replace('type="revolute"', 'type="fixed"')
+    with pytest.raises(elregion.NoActuatedJoints, match="no actuated joint"):
+        Robot.from_urdf(write_urdf(text))
+
+
+def test_continuous_joints_become_revolute(write_urdf) -> None:
+    robot = Robot.from_urdf(write_urdf(planar_urdf([0.3, 0.2], joint_type="continuous")))
+    assert robot.n == 2 and robot.model.nq == 2
+    np.testing.assert_allclose(robot.upper, [np.pi, np.pi])
+
+
+def test_unseen_planar_arm_finds_its_plane(write_urdf) -> None:
+    robot = Robot.from_urdf(write_urdf(planar_urdf([0.4, 0.3, 0.2], offsets=[0.2, -0.3, 0.1])))
+    assert robot.task.axes == ("x", "y")  # joints about z: the arm moves in the x-y plane
+    assert robot.n == 3
+
+
+def test_tilted_plane_gets_its_own_axes(write_urdf) -> None:
+    robot = Robot.from_urdf(write_urdf(planar_urdf([0.4, 0.3], axis="0 0.6 0.8")))
+    assert robot.task.dim == 2
+    assert robot.task.axes == ("u1", "u2")
+    # The selection rows are orthonormal and orthogonal to the joint axis.
+    S = robot.task.selection[:, :3]
+    np.testing.assert_allclose(S @ S.T, np.eye(2), atol=1e-9)
+    np.testing.assert_allclose(S @ np.array([0, 0.6, 0.8]), 0, atol=1e-9)
+
+
+def test_package_uris_are_resolved(tmp_path) -> None:
+    # A URDF inside <pkg>/urdf/ that references package://<pkg>/meshes/...: resolved via parents.
+    import shutil
+
+    from example_robot_data import getModelPath
+
+    src = getModelPath("ur_description/urdf/ur5_robot.urdf")
+    pkg = tmp_path / "example-robot-data" / "robots" / "ur_description"
+    shutil.copytree(f"{src}/ur_description/meshes/ur5/visual", pkg / "meshes" / "ur5" / "visual")
+    (pkg / "urdf").mkdir(parents=True)
+    shutil.copy(f"{src}/ur_description/urdf/ur5_robot.urdf", pkg / "urdf" / "ur5.urdf")
+    robot = Robot.from_urdf(pkg / "urdf" / "ur5.urdf", task="position")
+    visual = robot.visual_model()
+    assert visual.ngeoms > 0
+    mesh_paths = [g.meshPath for g in visual.geometryObjects]
+    assert mesh_paths and all(p.startswith(str(tmp_path)) for p in mesh_paths)
