@@ -1,0 +1,112 @@
+"""The command line: outputs, and bad input giving one line, exit code 2 and no file."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from elregion.cli import main
+from tests.conftest import EXO_URDF, planar_urdf
+
+
+def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """Run the CLI in a fresh interpreter, as a user would."""
+    return subprocess.run(
+        [sys.executable, "-m", "elregion.cli", *args],
+        capture_output=True, text=True, cwd=cwd, timeout=600,
+    )
+
+
+def assert_bad_input(proc: subprocess.CompletedProcess, *fragments: str) -> None:
+    assert proc.returncode == 2, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], lines[0]
+
+
+# ----------------------------------------------------------------------------- singularities
+def test_singularities_json_for_the_exoskeleton(tmp_path, capsys) -> None:
+    out = tmp_path / "sets.json"
+    assert main(["singularities", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert [(s["kind"], s["values"]) for s in data["sets"]] == [
+        ("external", {"q2": 0.0}),
+        ("internal", {"q2": pytest.approx(3.141592653589793)}),
+    ]
+    assert "q2 = 0" in capsys.readouterr().out
+
+
+def test_singularities_json_to_stdout_is_pure_json(capsys) -> None:
+    assert main(["singularities", "--urdf", str(EXO_URDF), "--json", "-"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["robot"] == "exo2dof" and data["measure"] == "abs_det"
+
+
+def test_singularities_plot(tmp_path) -> None:
+    out = tmp_path / "slice.png"
+    assert main(["singularities", "--plot", str(out)]) == 0
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not list(tmp_path.glob(".*part*"))
+
+
+def test_fuzzy_surface_png(tmp_path) -> None:
+    out = tmp_path / "t1.png"
+    assert main(["fuzzy-surface", "--system", "table_i", "--out", str(out)]) == 0
+    assert out.stat().st_size > 10_000
+
+
+# ----------------------------------------------------------------------------- bad input
+def test_missing_urdf(tmp_path) -> None:
+    proc = run("singularities", "--urdf", str(tmp_path / "none.urdf"), "--json",
+               str(tmp_path / "x.json"))
+    assert_bad_input(proc, "URDF file not found")
+    assert not (tmp_path / "x.json").exists()
+
+
+def test_malformed_urdf(tmp_path) -> None:
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'>")
+    assert_bad_input(run("singularities", "--urdf", str(bad)), "malformed XML")
+
+
+def test_floating_base_urdf(tmp_path) -> None:
+    bad = tmp_path / "float.urdf"
+    bad.write_text(planar_urdf([0.3, 0.2]).replace('name="j1" type="revolute"',
+                                                    'name="j1" type="floating"'))
+    assert_bad_input(run("singularities", "--urdf", str(bad)), "floating joint")
+
+
+def test_no_actuated_joints_urdf(tmp_path) -> None:
+    bad = tmp_path / "fixed.urdf"
+    bad.write_text(planar_urdf([0.3, 0.2]).replace('type="revolute"', 'type="fixed"'))
+    assert_bad_input(run("singularities", "--urdf", str(bad)), "no actuated joint")
+
+
+def test_unknown_frame_lists_frames() -> None:
+    assert_bad_input(run("singularities", "--frame", "hand"), "unknown frame 'hand'", "tool")
+
+
+def test_unknown_robot_lists_names() -> None:
+    assert_bad_input(run("singularities", "--robot", "ur55"), "unknown robot 'ur55'", "ur5")
+
+
+def test_urdf_and_robot_together() -> None:
+    assert_bad_input(run("singularities", "--robot", "ur5", "--urdf", str(EXO_URDF)),
+                     "not allowed with")
+
+
+def test_output_in_missing_folder(tmp_path) -> None:
+    target = tmp_path / "missing" / "x.png"
+    assert_bad_input(run("singularities", "--plot", str(target)), "does not exist")
+    assert not target.parent.exists()
+
+
+def test_bad_choice() -> None:
+    assert_bad_input(run("fuzzy-surface", "--system", "table_iii", "--out", "x.png"),
+                     "invalid choice")
