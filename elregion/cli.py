@@ -75,8 +75,255 @@ def _cmd_fuzzy_surface(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Progress:
+    """A progress bar on stderr for runs longer than a second (off when not a terminal)."""
+
+    def __init__(self, label: str, enabled: bool) -> None:
+        import time
+
+        self.label = label
+        self.enabled = enabled and sys.stderr.isatty()
+        self.start = time.monotonic()
+        self.shown = False
+
+    def __call__(self, k: int, total: int) -> None:
+        if not self.enabled:
+            return
+        import time
+
+        elapsed = time.monotonic() - self.start
+        if elapsed < 1.0 and not self.shown:
+            return
+        self.shown = True
+        frac = k / max(total, 1)
+        width = 30
+        bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
+        eta = elapsed * (1 - frac) / frac if frac > 0 else 0.0
+        sys.stderr.write(f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {elapsed:5.1f}s"
+                         f" (eta {eta:4.1f}s)")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _float_list(text: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected comma-separated numbers such as -0.5,0.05, got {text!r}") from None
+    if not values:
+        raise argparse.ArgumentTypeError("expected at least one number")
+    return values
+
+
+def _finite_float(text: str) -> float:
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def _add_scenario_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="FILE",
+                   help="scenario file (default: the bundled exoskeleton, configs/exo2dof.yaml)")
+    p.add_argument("--preset", metavar="NAME",
+                   help="preset of the config file (default: 'default' when it has one)")
+    _add_robot_options(p)
+    run = p.add_argument_group("run")
+    run.add_argument("--duration", type=_finite_float, metavar="S", help="run length [s]")
+    run.add_argument("--dt", type=_finite_float, metavar="S", help="control period [s]")
+    run.add_argument("--q0", type=_float_list, metavar="a,b,...",
+                     help="initial joint positions [rad]")
+    run.add_argument("--mass-error", type=_finite_float, metavar="F",
+                     help="relative mass error of the controller's model (0.2 = 20 %% heavier)")
+    run.add_argument("--seed", type=_int, metavar="N", help="seed of the sensor noise")
+
+
+def _scenario_from_args(args: argparse.Namespace):
+    """The scenario of the command line: config file and preset, then the options over them."""
+    from elregion.config import ConfigError, Scenario, apply_overrides, load_scenario
+
+    if args.config or not (args.urdf or args.robot):
+        scenario, preset = load_scenario(args.config, args.preset)
+    else:
+        if args.preset:
+            raise ConfigError("--preset needs --config (presets live in config files)")
+        scenario, preset = Scenario(), "base"
+    over: dict = {}
+    if args.urdf:
+        over.update(urdf=str(args.urdf), robot=None)
+    if args.robot:
+        over.update(robot=args.robot, urdf=None)
+    for key in ("frame", "task", "duration", "dt", "seed"):
+        if getattr(args, key, None) is not None:
+            over[key] = getattr(args, key)
+    if getattr(args, "controller", None):
+        over["controller"] = args.controller
+    if args.q0 is not None:
+        over["q0"] = args.q0
+    if args.mass_error is not None:
+        over["mass_error"] = args.mass_error
+    if over:
+        scenario = apply_overrides(scenario, over)
+    return scenario, preset
+
+
+def _run_one(scenario, preset: str, quiet: bool, label: str):
+    from elregion.sim import build, simulate
+
+    setup = build(scenario, preset)
+    progress = _Progress(label, not quiet)
+    try:
+        result = simulate(setup, progress=progress)
+    finally:
+        progress.close()
+    return setup, result
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    print("elregion simulate: not yet implemented (the controller issue brings it)")
+    from elregion.io import check_output_path, write_json
+
+    check_output_path(args.json, what="--json")
+    check_output_path(args.out, what="--out")
+    check_output_path(args.html, what="--html")
+    check_output_path(args.plots, what="--plots", directory=True)
+    scenario, preset = _scenario_from_args(args)
+    setup, result = _run_one(scenario, preset, args.quiet,
+                             f"simulate {scenario.controller}")
+    metrics = result.metrics()
+    report = {
+        "robot": result.robot,
+        "controller": result.controller,
+        "preset": preset,
+        "duration_s": float(result.t[-1]) if len(result.t) else 0.0,
+        "dt_s": scenario.dt,
+        "seed": scenario.seed,
+        "metrics": metrics,
+    }
+    if args.json:
+        write_json(args.json, report)
+    if args.json != "-" and not args.quiet:
+        print(_metrics_text(report))
+    if args.out:
+        from elregion.sim import save_result
+
+        save_result(result, args.out)
+    if args.plots:
+        from elregion.viz.plots import plot_run
+
+        plot_run(result, args.plots)
+    if args.html:
+        from elregion.viz.export import export_result_html
+
+        export_result_html(setup, result, args.html)
+    if result.diverged:
+        print(f"elregion simulate: the run diverged at t = {result.diverged_at:.4g} s; results "
+              "up to that point were written", file=sys.stderr)
+        return EXIT_DIVERGED
+    return 0
+
+
+def _metrics_text(report: dict) -> str:
+    m = report["metrics"]
+
+    def fmt(v, scale=1.0, unit=""):
+        return "n/a" if v is None else f"{v * scale:.4g}{unit}"
+
+    lines = [
+        f"{report['robot']} · {report['controller']} · preset {report['preset']} · "
+        f"{report['duration_s']:.4g} s at {1 / report['dt_s']:.4g} Hz",
+        f"  task RMSE after 5 s      {fmt(m['task_rmse_m'], 1e3, ' mm')}",
+        f"  task max error after 5 s {fmt(m['task_max_error_m'], 1e3, ' mm')}",
+        f"  max |torque| applied     {fmt(m['max_abs_torque_nm'], 1, ' N·m')} "
+        f"(commanded {fmt(m['max_abs_commanded_torque_nm'], 1, ' N·m')})",
+        f"  effort ∫|τ|² dt          {fmt(m['effort_nm2s'], 1, ' N²m²s')} "
+        f"(minus gravity {fmt(m['effort_minus_gravity_nm2s'], 1, '')})",
+        f"  time in singular regions {fmt(m['time_in_singular_region_s'], 1, ' s')}, "
+        f"first out at {fmt(m['exit_singular_region_s'], 1, ' s')}",
+        f"  min singularity measure  {fmt(m['min_singularity_measure'])}",
+        f"  diverged                 {'yes' if m['diverged'] else 'no'}",
+    ]
+    return "\n".join(lines)
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from elregion.config import scenario_to_dict
+    from elregion.controllers import CONTROLLERS
+    from elregion.exceptions import InvalidParameter
+    from elregion.io import check_output_path, write_json
+
+    check_output_path(args.json, what="--json")
+    names = [c for c in args.controllers.split(",") if c]
+    unknown = [c for c in names if c not in CONTROLLERS]
+    if unknown or not names:
+        raise InvalidParameter("--controllers", args.controllers,
+                               f"a comma-separated list of {', '.join(CONTROLLERS)}")
+    scenario, preset = _scenario_from_args(args)
+    results = []
+    for name in names:
+        sc = dataclasses.replace(scenario, controller=name)
+        _, result = _run_one(sc, preset, args.quiet, f"compare {name}")
+        results.append({"controller": name, "metrics": result.metrics()})
+    data = {"scenario": {"preset": preset, **scenario_to_dict(scenario)}, "results": results}
+    if args.json:
+        write_json(args.json, data)
+    if args.json != "-":
+        print(_compare_table(scenario, preset, results))
+    return EXIT_DIVERGED if any(r["metrics"]["diverged"] for r in results) else 0
+
+
+def _compare_table(scenario, preset: str, results: list[dict]) -> str:
+    cols = [("controller", None), ("RMSE mm", ("task_rmse_m", 1e3)),
+            ("max err mm", ("task_max_error_m", 1e3)),
+            ("max|τ| N·m", ("max_abs_torque_nm", 1)),
+            ("cmd|τ| N·m", ("max_abs_commanded_torque_nm", 1)),
+            ("effort", ("effort_nm2s", 1)), ("effort−G", ("effort_minus_gravity_nm2s", 1)),
+            ("in region s", ("time_in_singular_region_s", 1)),
+            ("exit s", ("exit_singular_region_s", 1)), ("diverged", ("diverged", None))]
+    rows = [[c for c, _ in cols]]
+    for r in results:
+        row = [r["controller"]]
+        for _, spec in cols[1:]:
+            key, scale = spec
+            v = r["metrics"][key]
+            if isinstance(v, bool):
+                row.append("yes" if v else "no")
+            elif v is None:
+                row.append("-")
+            else:
+                row.append(f"{v * scale:.4g}")
+        rows.append(row)
+    widths = [max(len(row[i]) for row in rows) for i in range(len(cols))]
+    out = [f"{scenario.robot or scenario.urdf} · preset {preset} · {scenario.duration:g} s · "
+           f"mass error {scenario.mass_error:+.0%}"]
+    for i, row in enumerate(rows):
+        out.append("  ".join(c.rjust(w) if j else c.ljust(w) for j, (c, w) in
+                             enumerate(zip(row, widths))))
+        if i == 0:
+            out.append("  ".join("-" * w for w in widths))
+    return "\n".join(out)
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from elregion.io import check_output_path
+    from elregion.sim import load_result
+    from elregion.viz.plots import plot_run
+
+    check_output_path(args.plots, what="--plots", directory=True)
+    result = load_result(args.run)
+    for path in plot_run(result, args.plots):
+        print(path)
     return 0
 
 
@@ -103,8 +350,31 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     sub.required = True
 
+    from elregion.controllers import CONTROLLERS
+
     sim = sub.add_parser("simulate", help="run one closed-loop simulation")
+    _add_scenario_options(sim)
+    sim.add_argument("--controller", choices=CONTROLLERS, help="controller (default: afrbc)")
+    out = sim.add_argument_group("output")
+    out.add_argument("--json", metavar="FILE|-", help="write the metrics as JSON ('-': stdout)")
+    out.add_argument("--out", metavar="FILE.npz", help="save the whole run (NPZ)")
+    out.add_argument("--html", metavar="FILE", help="self-contained Meshcat HTML animation")
+    out.add_argument("--plots", metavar="DIR", help="write the paper's figures as PNGs")
+    out.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     sim.set_defaults(func=_cmd_simulate)
+
+    cmp_ = sub.add_parser("compare", help="run several controllers on one scenario")
+    _add_scenario_options(cmp_)
+    cmp_.add_argument("--controllers", default=",".join(CONTROLLERS), metavar="a,b,...",
+                      help=f"controllers to compare (default: {','.join(CONTROLLERS)})")
+    cmp_.add_argument("--json", metavar="FILE|-", help="write the results as JSON ('-': stdout)")
+    cmp_.add_argument("--quiet", action="store_true", help="no progress bars")
+    cmp_.set_defaults(func=_cmd_compare)
+
+    plot = sub.add_parser("plot", help="redraw the figures of a saved run (.npz)")
+    plot.add_argument("run", metavar="FILE.npz", help="a run saved with simulate --out")
+    plot.add_argument("--plots", metavar="DIR", default="plots", help="output folder")
+    plot.set_defaults(func=_cmd_plot)
 
     sing = sub.add_parser("singularities", help="find and classify a robot's singular sets")
     _add_robot_options(sing)

@@ -673,7 +673,7 @@ class Robot:
 
     def forward_dynamics(self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Joint accelerations of the free robot under ``tau`` (articulated-body algorithm)."""
-        return pin.aba(self.model, self.data, q, dq, tau)
+        return pin.aba(self.model, self.data, q, dq, tau).copy()
 
     # ------------------------------------------------------------------ geometry (viz)
     def visual_model(self) -> pin.GeometryModel:

@@ -567,6 +567,10 @@ class _Region:
         """Normalised distance ρ(q) ≥ 0 (ρ < 1 inside) and its gradient ∂ρ/∂q, shape (n,)."""
         raise NotImplementedError
 
+    def rho(self, q: np.ndarray) -> float:
+        """Normalised distance ρ(q) alone (cheaper than :meth:`distance`)."""
+        return self.distance(q)[0]
+
     def region_function(self, q: np.ndarray) -> tuple[float, np.ndarray]:
         """Region function f(q) (≥ 0 inside the region) and its gradient, shape (n,)."""
         rho, grad = self.distance(q)
@@ -576,7 +580,7 @@ class _Region:
 
     def inside(self, q: np.ndarray) -> bool:
         """Whether q lies inside the region (ρ < 1)."""
-        return self.distance(q)[0] < 1.0
+        return self.rho(q) < 1.0
 
 
 class JointRegion(_Region):
@@ -662,6 +666,16 @@ class MeasureRegion(_Region):
         """ρ = s_c(q)/s_b and ∂ρ/∂q."""
         s, g = self._deflated(q)
         return s / self.s_b, g / self.s_b
+
+    def rho(self, q: np.ndarray) -> float:
+        """ρ = s_c(q)/s_b without its gradient."""
+        s = self.measure.value(q)
+        for j, c in self.factors:
+            h = abs(2.0 * np.sin(0.5 * (q[j] - c)))
+            if h < 1e-6:
+                return self.distance(q)[0]
+            s /= h
+        return s / self.s_b
 
 
 def make_regions(

@@ -1,0 +1,271 @@
+r"""The paper's potential energies and their gradients, with the errata of DESIGN.md §2 fixed.
+
+Joint space, eq. (15) and (27). For each singular region i with normalised distance ρ_i(q)
+(:mod:`elregion.singularity`), region function f_i = s_i (1/ρ_i² − 1) (s_i = 1, or 1/b² for the
+paper's (9)/(10)) and coefficient c_i (β for external, η for internal regions):
+
+.. math::
+    P_s = α_s \sum_i \frac{c_i}{N} \max(f_i, 0)^N, \qquad
+    Δε_q = ∂P_s/∂q = α_s \sum_i c_i \max(f_i, 0)^{N-1} ∂f_i/∂q .
+
+The raw gradient grows like ρ⁻⁵ near a set (DESIGN §2: 10⁶·β at q2 = 0.05 rad with the printed
+scaling), so each region's push may be capped at ``push_max`` [rad/s]: its magnitude is limited,
+its direction kept. Because a capped 1-D field is still a gradient (of a potential with a linear
+tail), the capped push of a set ``q_j = c`` remains the gradient of a potential.
+
+Task space, eqs. (16)–(22) and (28)–(30), read as follows (DESIGN §2.1, §2.6):
+
+* tracking region (16): f_E = Σ_j (Δx_j / r)^{N_e} − 1 with a constant radius r [m];
+* P_E (17) = (k_p/N)(1 − min(0, f_E)^N); its gradient is
+  ``−k_p min(0, f_E)^{N−1} ∂f_E/∂Δx`` (erratum 1: the printed (29) has max and no minus sign,
+  which switches the tracking pull off inside the region and on outside it; ``printed`` keeps it);
+* internal task-space region i (18)–(20) around x_r with radius a < a_r (transition):
+  f_IR = Σ_j ((x_j − x_rj)/a_r)^{N_i} − 1, c = (a^{N_i} − a_r^{N_i})/a_r^{N_i},
+  P_I = (k_x/N²) min(0, min(0, f_IR)^N − c^N)^N, zero inside radius a, constant
+  P_I^out = (k_x/N²) c^{N²} outside a_r; the gradient uses ∂f_IR (erratum 6: (30) writes ∂f_I);
+* combination (22), normalised reading: P_x = α_x [P_E Π_i g_i + Σ_i (P_I^out − P_I)] with the
+  gates g_i = P_I/P_I^out ∈ [0, 1]. Outside every internal region P_x = α_x P_E; inside one the
+  tracking pull is off and P_x is constant; the transition repels from x_r. As printed, (22)
+  multiplies P_E by the raw P_Ii (from i = 0) and adds a constant that does not match P_I^out;
+  ``printed`` keeps the raw product.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from elregion.exceptions import InvalidParameter
+
+__all__ = [
+    "JointPush",
+    "TaskPull",
+    "TaskRegionShape",
+    "internal_task_potential",
+    "joint_push",
+    "task_pull",
+    "tracking_potential",
+]
+
+
+def _check_order(N: int) -> None:
+    if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 2 or N % 2:
+        raise InvalidParameter("N", N, "an even integer >= 2 (paper Sec. III)")
+
+
+@dataclass(frozen=True)
+class JointPush:
+    """Joint-space push of the singular regions at one configuration.
+
+    Attributes:
+        push: Δε_q, shape (n,).
+        potential: P_s [same units as the push times rad].
+        rho: Normalised distance to each region, shape (k,).
+        f: Region function values, shape (k,) (≥ 0 inside).
+        capped: Which regions' push hit ``push_max``, shape (k,).
+    """
+
+    push: np.ndarray
+    potential: float
+    rho: np.ndarray
+    f: np.ndarray
+    capped: np.ndarray
+
+
+def joint_push(
+    rho: Sequence[float],
+    grad_rho: Sequence[np.ndarray],
+    scales: Sequence[float],
+    coefficients: Sequence[float],
+    *,
+    alpha_s: float,
+    N: int = 2,
+    push_max: float = np.inf,
+) -> JointPush:
+    """Δε_q of eq. (27) from each region's ρ and ∂ρ/∂q.
+
+    Args:
+        rho: Normalised distance ρ_i ≥ 0 of each region (ρ < 1 inside).
+        grad_rho: ∂ρ_i/∂q, each shape (n,) [1/rad].
+        scales: s_i: 1 for f = 1/ρ² − 1, 1/b² for the paper's f = 1/d² − 1/b².
+        coefficients: β_i or η_i, > 0.
+        alpha_s: α_s > 0.
+        N: Even order ≥ 2.
+        push_max: Cap on each region's ‖push‖ [rad/s] (``inf``: the paper's uncapped push).
+    """
+    _check_order(N)
+    n = len(grad_rho[0]) if len(grad_rho) else 0
+    push = np.zeros(n)
+    potential = 0.0
+    k = len(rho)
+    f_all = np.empty(k)
+    capped = np.zeros(k, dtype=bool)
+    for i in range(k):
+        r = max(float(rho[i]), 1e-12)
+        f = scales[i] * (1.0 / (r * r) - 1.0)
+        f_all[i] = f
+        if f <= 0.0:
+            continue
+        df_drho = scales[i] * (-2.0 / (r * r * r))
+        factor = alpha_s * coefficients[i] * f ** (N - 1) * df_drho
+        g = factor * grad_rho[i]
+        norm = float(np.sqrt(g @ g))
+        if norm > push_max:
+            g = g * (push_max / norm)
+            capped[i] = True
+        push += g
+        potential += alpha_s * coefficients[i] / N * f**N
+    return JointPush(push=push, potential=potential, rho=np.asarray(rho, dtype=float), f=f_all,
+                     capped=capped)
+
+
+def tracking_potential(
+    dx: np.ndarray, radius: float, k_p: float, *, N: int = 2, Ne: int = 2, printed: bool = False
+) -> tuple[float, np.ndarray, float]:
+    """P_E (17), its gradient ∂P_E/∂Δx (29, corrected unless ``printed``) and f_E (16).
+
+    Args:
+        dx: Task error Δx = x − x_d [m], shape (m,).
+        radius: Tracking-region radius r = x_b − x_d [m] (the same on every axis).
+        k_p: Coefficient k_p > 0.
+        N: Even order ≥ 2 of the potential.
+        Ne: Even order ≥ 2 of the region function.
+        printed: Use the gradient exactly as printed in (29): k_p max(0, f_E)^{N−1} ∂f_E/∂Δx.
+    """
+    u = dx / radius
+    f_e = float(np.sum(u**Ne)) - 1.0
+    dfe = Ne * u ** (Ne - 1) / radius
+    m = min(0.0, f_e)
+    potential = k_p / N * (1.0 - m**N)
+    if printed:
+        grad = k_p * max(0.0, f_e) ** (N - 1) * dfe
+    else:
+        grad = -k_p * m ** (N - 1) * dfe
+    return potential, grad, f_e
+
+
+@dataclass(frozen=True)
+class TaskRegionShape:
+    """An internal task-space singular region (18)–(19).
+
+    Attributes:
+        center: Reference point x_r [m] along the task's translation axes, shape (mp,).
+        a: Radius of the region [m] (tracking is off inside it).
+        a_r: Radius of the transition region [m], a_r > a.
+        Ni: Even order of the region functions.
+    """
+
+    center: np.ndarray
+    a: float
+    a_r: float
+    Ni: int = 2
+
+    def __post_init__(self) -> None:
+        if not (0 < self.a < self.a_r):
+            raise InvalidParameter("task region radii", (self.a, self.a_r), "0 < a < a_r [m]")
+        _check_order(self.Ni)
+
+
+def internal_task_potential(
+    x: np.ndarray, region: TaskRegionShape, k_x: float, *, N: int = 2
+) -> tuple[float, np.ndarray, float]:
+    """P_I (20) of one internal region, its gradient ∂P_I/∂x (30, with ∂f_IR) and P_I^out.
+
+    Args:
+        x: Task position along the translation axes [m], shape (mp,).
+        region: The region.
+        k_x: Coefficient k_x > 0.
+        N: Even order ≥ 2.
+    """
+    Ni = region.Ni
+    v = (x - region.center) / region.a_r
+    f_ir = float(np.sum(v**Ni)) - 1.0
+    c = (region.a**Ni - region.a_r**Ni) / region.a_r**Ni
+    outside = k_x / N**2 * c ** (N * N)
+    m = min(0.0, f_ir)
+    h = min(0.0, m**N - c**N)
+    potential = k_x / N**2 * h**N
+    if h == 0.0 or m == 0.0:
+        return potential, np.zeros_like(x), outside
+    dfir = Ni * v ** (Ni - 1) / region.a_r
+    grad = k_x * h ** (N - 1) * m ** (N - 1) * dfir
+    return potential, grad, outside
+
+
+@dataclass(frozen=True)
+class TaskPull:
+    """Task-space pull at one state.
+
+    Attributes:
+        pull: Δε_x, shape (m,).
+        potential: P_x.
+        f_e: Tracking-region function f_E (< 0 inside the tracking region).
+        gates: g_i = P_I/P_I^out of each internal region (0 inside, 1 outside), shape (k,).
+    """
+
+    pull: np.ndarray
+    potential: float
+    f_e: float
+    gates: np.ndarray
+
+
+def task_pull(
+    dx: np.ndarray,
+    x_pos: np.ndarray,
+    position_rows: np.ndarray,
+    regions: Sequence[TaskRegionShape],
+    k_p: float,
+    k_x: Sequence[float],
+    *,
+    alpha_x: float,
+    radius: float,
+    N: int = 2,
+    Ne: int = 2,
+    printed: bool = False,
+) -> TaskPull:
+    """Δε_x = ∂P_x/∂x of eq. (28) (normalised reading unless ``printed``).
+
+    Args:
+        dx: Task error Δx [m], shape (m,).
+        x_pos: Task position along the translation axes [m], shape (mp,).
+        position_rows: Boolean mask (m,) of the translation rows of the task.
+        regions: Internal task-space regions.
+        k_p: Coefficient of the tracking potential.
+        k_x: Coefficient of each internal region.
+        alpha_x: α_x > 0.
+        radius: Tracking-region radius [m].
+        N: Even order ≥ 2.
+        Ne: Even order ≥ 2 of the tracking region.
+        printed: Use (22) and (29) as printed (raw product, max in the gradient).
+    """
+    _check_order(N)
+    pe, dpe, f_e = tracking_potential(dx, radius, k_p, N=N, Ne=Ne, printed=printed)
+    k = len(regions)
+    if k == 0:
+        return TaskPull(pull=alpha_x * dpe, potential=alpha_x * pe, f_e=f_e, gates=np.zeros(0))
+    values, grads, outs = [], [], []
+    for region, kx in zip(regions, k_x):
+        p, g, out = internal_task_potential(x_pos, region, kx, N=N)
+        values.append(p)
+        grads.append(g)
+        outs.append(out)
+    if printed:
+        gates = np.array(values)
+        dgates = grads
+    else:
+        gates = np.array([v / o for v, o in zip(values, outs)])
+        dgates = [g / o for g, o in zip(grads, outs)]
+    prod = float(np.prod(gates))
+    pull = dpe * prod
+    potential = pe * prod
+    for i in range(k):
+        others = float(np.prod(np.delete(gates, i)))
+        # P_E Σ_i ∂g_i Π_{j≠i} g_j − Σ_i ∂P_Ii: both act on the translation rows only.
+        pull[position_rows] += pe * dgates[i] * others - grads[i]
+        potential += (outs[i] if not printed else 0.0) - values[i]
+    if printed:
+        potential += sum(kx / N * ((r.a**r.Ni - r.a_r**r.Ni) / r.a_r**r.Ni) ** N
+                         for r, kx in zip(regions, k_x))
+    return TaskPull(pull=alpha_x * pull, potential=alpha_x * potential, f_e=f_e, gates=gates)

@@ -1,0 +1,171 @@
+"""Desired trajectories and the task-space reference they give.
+
+Trajectories are defined in joint space, q_d(t), and mapped to the task space by forward
+kinematics, x_d = FK(q_d), ẋ_d = J(q_d) q̇_d, ẍ_d = J(q_d) q̈_d + J̇(q_d, q̇_d) q̇_d — as the
+paper's experiment does with its eq. (51). A joint-space definition always has a reachable
+task-space image and gives the controller q̇_d.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from elregion.config import TrajectoryParams
+from elregion.exceptions import InvalidParameter
+from elregion.robot import Robot
+
+__all__ = [
+    "JointTrajectory",
+    "Reference",
+    "ReferenceSamples",
+    "make_trajectory",
+    "sample_reference",
+]
+
+
+class JointTrajectory:
+    """q_d(t) = center + amplitude · sin(2π f t + phase), per joint (vectorised over t).
+
+    Args:
+        center: Centre [rad], shape (n,).
+        amplitude: Amplitude [rad], shape (n,).
+        frequency: Frequency [Hz], shape (n,).
+        phase: Phase [rad], shape (n,).
+        name: A label for reports.
+    """
+
+    def __init__(self, center: np.ndarray, amplitude: np.ndarray, frequency: np.ndarray,
+                 phase: np.ndarray, name: str = "sinusoid") -> None:
+        self.center = np.asarray(center, dtype=float)
+        self.amplitude = np.asarray(amplitude, dtype=float)
+        self.omega = 2 * np.pi * np.asarray(frequency, dtype=float)
+        self.phase = np.asarray(phase, dtype=float)
+        self.name = name
+        n = self.center.shape
+        for label, v in (("amplitude", self.amplitude), ("frequency", self.omega),
+                         ("phase", self.phase)):
+            if v.shape != n or not np.all(np.isfinite(v)):
+                raise InvalidParameter(f"trajectory {label}", v.tolist(),
+                                       f"{n[0]} finite values (one per joint)")
+
+    def __repr__(self) -> str:
+        return f"JointTrajectory({self.name}, n={len(self.center)})"
+
+    def __call__(self, t: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """q_d, q̇_d, q̈_d at time(s) t [s]: shapes (n,) or (k, n)."""
+        t = np.asarray(t, dtype=float)[..., None]
+        arg = self.omega * t + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        q = self.center + self.amplitude * s
+        dq = self.amplitude * self.omega * c
+        ddq = -self.amplitude * self.omega**2 * s
+        return q, dq, ddq
+
+    def span(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lowest and highest q_d of each joint [rad]."""
+        moving = self.omega > 0
+        still = self.center + self.amplitude * np.sin(self.phase)
+        a = np.abs(self.amplitude)
+        return (np.where(moving, self.center - a, still), np.where(moving, self.center + a, still))
+
+
+def make_trajectory(robot: Robot, params: TrajectoryParams,
+                    center: np.ndarray | None = None) -> JointTrajectory:
+    """The trajectory described by ``params`` for ``robot``.
+
+    ``paper51`` is the paper's eq. (51) for a 2-joint robot:
+    q1 = 0.5 sin(0.8t + 3π/2), q2 = 0.5 sin(0.8t + 3π/2) + 0.5. A sinusoid (or hold) is centred
+    on ``params.center``, else on ``center``, else on ``robot.q_home``.
+    """
+    n = robot.n
+    if params.kind == "paper51":
+        if n != 2:
+            raise InvalidParameter("trajectory kind", "paper51",
+                                   f"a 2-joint robot (this one has {n}); use sinusoid")
+        f = 0.8 / (2 * np.pi)
+        return JointTrajectory(np.array([0.0, 0.5]), np.array([0.5, 0.5]), np.array([f, f]),
+                               np.array([1.5 * np.pi, 1.5 * np.pi]), name="paper (51)")
+
+    def vec(value, label: str) -> np.ndarray:
+        arr = np.atleast_1d(np.asarray(value, dtype=float))
+        if arr.size == 1:
+            arr = np.full(n, float(arr[0]))
+        if arr.shape != (n,):
+            raise InvalidParameter(f"trajectory.{label}", arr.tolist(),
+                                   f"one value or {n} values (one per joint {robot.joint_names})")
+        return arr
+
+    if params.center is not None:
+        center = vec(params.center, "center")
+    elif center is None:
+        center = robot.q_home
+    if params.kind == "hold":
+        zero = np.zeros(n)
+        return JointTrajectory(center, zero, zero, zero, name="hold")
+    return JointTrajectory(center, vec(params.amplitude, "amplitude"),
+                           vec(params.frequency, "frequency"), vec(params.phase, "phase"))
+
+
+@dataclass(frozen=True)
+class Reference:
+    """The reference at one instant, as a controller receives it.
+
+    Attributes:
+        t: Time [s].
+        q_d, dq_d, ddq_d: Desired joint positions [rad], velocities, accelerations, shape (n,).
+        p_d: Desired task-frame position in the world [m], shape (3,).
+        R_d: Desired task-frame orientation, shape (3, 3).
+        x_d: Desired task coordinates [m], shape (m,).
+        dx_d: Desired task velocity [m/s], shape (m,).
+        ddx_d: Desired task acceleration [m/s²], shape (m,).
+    """
+
+    t: float
+    q_d: np.ndarray
+    dq_d: np.ndarray
+    ddq_d: np.ndarray
+    p_d: np.ndarray
+    R_d: np.ndarray
+    x_d: np.ndarray
+    dx_d: np.ndarray
+    ddx_d: np.ndarray
+
+
+@dataclass(frozen=True)
+class ReferenceSamples:
+    """The reference at every control sample of a run (rows = samples)."""
+
+    t: np.ndarray
+    q_d: np.ndarray
+    dq_d: np.ndarray
+    ddq_d: np.ndarray
+    p_d: np.ndarray
+    R_d: np.ndarray
+    x_d: np.ndarray
+    dx_d: np.ndarray
+    ddx_d: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def at(self, k: int) -> Reference:
+        """The reference of sample k."""
+        return Reference(float(self.t[k]), self.q_d[k], self.dq_d[k], self.ddq_d[k], self.p_d[k],
+                         self.R_d[k], self.x_d[k], self.dx_d[k], self.ddx_d[k])
+
+
+def sample_reference(robot: Robot, trajectory: JointTrajectory, t: np.ndarray) -> ReferenceSamples:
+    """The task-space reference of ``trajectory`` at the times ``t`` [s]."""
+    q_d, dq_d, ddq_d = trajectory(t)
+    k, m = len(t), robot.task.dim
+    p_d, R_d = np.empty((k, 3)), np.empty((k, 3, 3))
+    x_d, dx_d, ddx_d = np.empty((k, m)), np.empty((k, m)), np.empty((k, m))
+    for i in range(k):
+        terms = robot.update(q_d[i], dq_d[i], dynamics=False, jacobian_dot=True)
+        p_d[i], R_d[i], x_d[i] = terms.p, terms.R, terms.x
+        dx_d[i] = terms.J @ dq_d[i]
+        ddx_d[i] = terms.J @ ddq_d[i] + terms.dJ @ dq_d[i]
+    return ReferenceSamples(np.asarray(t, dtype=float), q_d, dq_d, ddq_d, p_d, R_d, x_d, dx_d,
+                            ddx_d)

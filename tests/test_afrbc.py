@@ -1,0 +1,187 @@
+"""AFRBC: the paper's claims as properties, the readings of (33), and the reference case."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from elregion.config import (
+    AFRBCParams,
+    RegionParams,
+    Scenario,
+    TaskSpaceParams,
+    TrajectoryParams,
+    load_scenario,
+)
+from elregion.fuzzy import table_i_system
+from elregion.sim import _rk4, build, simulate
+from elregion.trajectories import sample_reference
+
+
+def _lyapunov_run(feedforward: str, flip_adaptation: bool = False, gamma: float = 5.0,
+                  duration: float = 2.0, alpha1: str = "projected") -> np.ndarray:
+    """V along a run on an exact model, regions inactive, fixed coefficients, Λ = 0.
+
+    V = P_x + ½ z2ᵀ M z2 (+ ½ Σ Θ̃ᵀΓ⁻¹Θ̃ with Θ* = 0: the nominal model is exact, so the fuzzy
+    residual's ideal weights are zero and Θ̃ = Θ̂, started at random).
+    """
+    sc = Scenario(
+        robot="exo2dof", duration=duration,
+        trajectory=TrajectoryParams(center=(0.0, 1.2), amplitude=(0.3, 0.3), frequency=0.1),
+        regions=RegionParams(tuning="off"),
+        task_space=TaskSpaceParams(tune_kp=False, tune_kx=False, k_p=5.0, alpha_x=20.0),
+        afrbc=AFRBCParams(K2=(20.0, 10.0), Lambda=0.0, gamma=gamma, feedforward=feedforward,
+                          alpha_dot="filtered", alpha_dot_filter=0.0, alpha1=alpha1,
+                          theta_max=1e9),
+    )
+    setup = build(sc)
+    robot, ctrl = setup.robot, setup.controller
+    if ctrl.theta is not None:
+        ctrl.theta = np.random.default_rng(0).normal(scale=0.5, size=ctrl.theta.shape)
+    dt = sc.dt
+    t = np.arange(int(round(duration / dt)) + 1) * dt
+    ref = sample_reference(robot, setup.trajectory, t)
+    q, v = ref.q_d[0] + np.array([0.03, -0.03]), np.zeros(2)
+    values = []
+    for k in range(len(t)):
+        out = ctrl.compute(t[k], q, v, ref.at(k))
+        assert np.all(np.abs(out.tau_raw) < robot.effort)  # no saturation: V̇ ≤ 0 applies
+        z2 = out.log["z2"]
+        V = out.log["potential"] + 0.5 * z2 @ robot.mass_matrix(q) @ z2
+        if ctrl.theta is not None:
+            V += 0.5 * np.sum(ctrl.theta**2) / gamma
+        values.append(V)
+        if k == len(t) - 1:
+            break
+        q, v = _rk4(lambda a, b, c: robot.forward_dynamics(a, b, c), q, v, out.tau, dt)
+        rate = out.theta_rate
+        ctrl.integrate(-rate if (flip_adaptation and rate is not None) else rate, dt)
+    return np.array(values)
+
+
+@pytest.mark.parametrize("alpha1", ["projected", "resolved"])
+def test_v_dot_is_nonpositive_along_a_run(alpha1) -> None:
+    V = _lyapunov_run("nominal", alpha1=alpha1)
+    dV = np.diff(V) / 1e-3
+    assert V[-1] < 1e-6 * V[0]
+    assert dV.max() < 1e-6  # numerical noise only; typical |V̇| at the start is ~7
+    assert dV.min() < -1.0
+
+
+def test_v_dot_with_adaptation_and_the_sign_of_eq43() -> None:
+    V = _lyapunov_run("nominal_fuzzy")
+    assert np.diff(V).max() < 0  # strictly decreasing with Θ̃ ≠ 0
+    # With the opposite sign of the update law (the sign error of (47)), V grows somewhere.
+    V_wrong = _lyapunov_run("nominal_fuzzy", flip_adaptation=True)
+    assert np.diff(V_wrong).max() > 0
+
+
+@pytest.mark.parametrize("reading", ["min_norm", "projected", "resolved", "simple"])
+def test_alpha1_readings_meet_the_lyapunov_constraint(reading) -> None:
+    s, _ = load_scenario(None)
+    s = dataclasses.replace(s, duration=0.05, afrbc=dataclasses.replace(s.afrbc, alpha1=reading))
+    setup = build(s)
+    ref = sample_reference(setup.robot, setup.trajectory, np.array([0.0])).at(0)
+    q = np.array([-0.4, 0.6])
+    dq = np.array([0.2, -0.1])
+    log = setup.controller.compute(0.0, q, dq, ref).log
+    A1, alpha1, s_val = log["A1"], log["alpha1"], log["s"]
+    v = alpha1 + A1
+    a2, eps = float(A1 @ A1), s.afrbc.alpha1_eps
+    if reading == "min_norm":
+        assert A1 @ v == pytest.approx(s_val * a2 / (a2 + eps), rel=1e-9)
+        np.testing.assert_allclose(np.cross(np.append(v, 0), np.append(A1, 0)), 0, atol=1e-12)
+    elif reading in ("projected", "resolved"):
+        v0 = ref.dq_d if reading == "projected" else setup.controller._resolved_rate(
+            setup.model.jacobian(q), ref)
+        correction = (s_val - A1 @ v0) * a2 / (a2 + eps)
+        assert A1 @ v == pytest.approx(A1 @ v0 + correction, rel=1e-9)
+        # away from singularities the resolved rate is J⁻¹ẋ_d
+        if reading == "resolved":
+            np.testing.assert_allclose(setup.model.jacobian(q) @ v0, ref.dx_d, atol=1e-12)
+    else:
+        np.testing.assert_allclose(v, ref.dq_d, atol=1e-15)
+
+
+def test_adaptation_rate_is_eq43_and_theta_stays_in_its_box() -> None:
+    s, _ = load_scenario(None)
+    s = dataclasses.replace(s, duration=2.0, afrbc=dataclasses.replace(
+        s.afrbc, gamma=1e4, theta_max=2.0))
+    setup = build(s)
+    ctrl = setup.controller
+    ref = sample_reference(setup.robot, setup.trajectory, np.array([0.0])).at(0)
+    q, dq = np.array([-0.5, 0.4]), np.array([0.1, 0.2])
+    out = ctrl.compute(0.0, q, dq, ref)
+    xi = ctrl._basis(q, dq)
+    np.testing.assert_allclose(out.theta_rate, -1e4 * xi * out.log["z2"][None, :])
+    np.testing.assert_allclose(xi.sum(axis=0), 1.0)
+    r = simulate(setup)
+    assert np.all(np.abs(ctrl.theta) <= 2.0)
+    assert np.nanmax(r.theta_norm) <= 2.0 * np.sqrt(ctrl.theta.size)
+
+
+def test_tables_tuning_reads_table_i() -> None:
+    s, _ = load_scenario(None, "paper")
+    setup = build(dataclasses.replace(s, duration=0.05))
+    ref = sample_reference(setup.robot, setup.trajectory, np.array([0.0])).at(0)
+    q, dq = np.array([-0.5, 0.1]), np.array([0.0, -0.4])
+    log = setup.controller.compute(0.0, q, dq, ref).log
+    assert log["coefficients"][0] == pytest.approx(float(table_i_system(0.1, -0.4)))
+
+
+def test_step_api_matches_the_simulator() -> None:
+    s, _ = load_scenario(None, "ideal")
+    s = dataclasses.replace(s, duration=0.2)
+    setup = build(s)
+    r = simulate(setup)
+    online = build(s).controller
+    online.set_trajectory(setup.trajectory)
+    for k in (0, 1, 2):  # the adaptive state is carried from call to call
+        tau = online.step(float(r.t[k]), r.q[k], r.dq[k])
+        np.testing.assert_allclose(tau, r.tau[k], rtol=1e-9, atol=1e-9)
+
+
+def test_step_without_trajectory_is_refused() -> None:
+    from elregion.exceptions import InvalidParameter
+
+    s, _ = load_scenario(None)
+    ctrl = build(dataclasses.replace(s, duration=0.1)).controller
+    with pytest.raises(InvalidParameter, match="set_trajectory"):
+        ctrl.step(0.0, np.zeros(2), np.zeros(2))
+
+
+# ----------------------------------------------------------------------------- the reference case
+@pytest.fixture(scope="module")
+def reference_runs():
+    s, _ = load_scenario(None)  # default preset: 20 % mass error, friction and noise
+    s = dataclasses.replace(s, duration=20.0)  # the 20 s reference run of DESIGN.md §6
+    return {c: simulate(build(dataclasses.replace(s, controller=c))).metrics()
+            for c in ("afrbc", "dls", "pinv")}
+
+
+def test_reference_case_afrbc(reference_runs) -> None:
+    m = reference_runs["afrbc"]
+    assert not m["diverged"]
+    assert m["exit_singular_region_s"] is not None and m["exit_singular_region_s"] <= 0.1
+    assert m["task_rmse_m"] <= 5e-3
+    assert m["max_abs_torque_nm"] <= 40.0
+
+
+def test_reference_case_afrbc_beats_inverse_jacobian_controllers(reference_runs) -> None:
+    afrbc = reference_runs["afrbc"]["task_rmse_m"]
+    assert afrbc < reference_runs["dls"]["task_rmse_m"]
+    assert afrbc < reference_runs["pinv"]["task_rmse_m"]
+    # the plain inverse drives through the singularity: it asks for far more than the motors have
+    assert reference_runs["pinv"]["max_abs_commanded_torque_nm"] > 100.0
+    assert reference_runs["pinv"]["min_singularity_measure"] < 1e-3
+
+
+def test_paper_preset_runs_to_the_end_and_fails_visibly() -> None:
+    s, _ = load_scenario(None, "paper")
+    r = simulate(build(dataclasses.replace(s, duration=5.0), "paper"))
+    m = r.metrics()
+    assert len(r.t) == 5001 and not m["diverged"]
+    assert m["max_abs_commanded_torque_nm"] > 1e4  # the raw barrier gradient (DESIGN §2)
+    assert m["task_rmse_m"] > 0.05  # thrown out of the tracking region

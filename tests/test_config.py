@@ -1,0 +1,130 @@
+"""Configuration files: presets, validation with clear messages, overrides."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from elregion.config import (
+    Scenario,
+    apply_overrides,
+    load_scenario,
+    scenario_from_dict,
+    scenario_to_dict,
+)
+from elregion.exceptions import ConfigError
+from elregion.resources import bundled_configs
+
+
+def test_bundled_exo_presets() -> None:
+    default, name = load_scenario(None)
+    assert name == "default"
+    assert default.robot == "exo2dof" and default.controller == "afrbc"
+    assert default.mass_error == 0.2 and default.q0 == (-0.5, 0.05)
+    assert default.trajectory.kind == "paper51"
+    paper, _ = load_scenario(None, "paper")
+    # the printed values of Sec. V
+    assert paper.regions.b_external == pytest.approx(math.pi / 12)
+    assert paper.regions.b_internal == pytest.approx(math.pi / 12)
+    assert paper.regions.N == 2 and paper.regions.alpha_s == 0.25
+    assert paper.task_space.alpha_x == 0.2 and paper.afrbc.gamma == 0.1
+    assert paper.afrbc.K2 == (1.5, 1.2)
+    assert paper.regions.push_max == math.inf and not paper.regions.normalized
+    ideal, _ = load_scenario(None, "ideal")  # extends default
+    assert ideal.regions == default.regions and ideal.mass_error == 0.0
+
+
+def test_every_bundled_config_loads_all_its_presets() -> None:
+    import yaml
+
+    for path in bundled_configs().values():
+        presets = yaml.safe_load(path.read_text()).get("presets", {})
+        for preset in presets or [None]:
+            scenario, _ = load_scenario(path, preset)
+            assert isinstance(scenario, Scenario)
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"durationn": 3}, "unknown key 'durationn'; valid keys: robot, urdf"),
+        ({"afrbc": {"gama": 1}}, "afrbc: unknown key 'gama'"),
+        ({"duration": "long"}, "duration: expected a number"),
+        ({"duration": float("nan")}, "NaN"),
+        ({"duration": -1}, "out of range; expected > 0"),
+        ({"dt": 0}, "dt: 0 is out of range"),
+        ({"dt": 2.0, "duration": 1.0}, "must be smaller than duration"),
+        ({"regions": {"b_external": 0}}, "regions.b_external: 0 is out of range"),
+        ({"regions": {"b_internal": -0.1}}, "regions.b_internal"),
+        ({"regions": {"N": 3}}, "must be even"),
+        ({"regions": {"N": 0}}, "out of range"),
+        ({"regions": {"N": 2.5}}, "whole number"),
+        ({"afrbc": {"K2": [1.0, -2.0]}}, "afrbc.K2[1]: -2.0 is out of range"),
+        ({"afrbc": {"gamma": -1}}, "afrbc.gamma"),
+        ({"afrbc": {"alpha1": "pinv"}}, "expected one of min_norm, simple, projected"),
+        ({"afrbc": {"q_range": [1, 0]}}, "lo < hi"),
+        ({"controller": "lqr"}, "expected one of afrbc, region, dls, pinv, transpose"),
+        ({"regions": {"normalized": "yes"}}, "expected true or false"),
+        ({"robot": "ur5", "urdf": "x.urdf"}, "not both"),
+        ({"afrbc": 3}, "expected a mapping"),
+        ({"mass_error": -0.95}, "mass_error"),
+    ],
+)
+def test_bad_values_are_named(data, message) -> None:
+    with pytest.raises(ConfigError) as info:
+        scenario_from_dict(data)
+    assert message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_missing_and_malformed_files(tmp_path) -> None:
+    with pytest.raises(ConfigError, match="config file not found"):
+        load_scenario(tmp_path / "none.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("robot: exo2dof\nregions: {b_external: [0.1\n")
+    with pytest.raises(ConfigError, match="malformed YAML .* line"):
+        load_scenario(bad)
+    listy = tmp_path / "list.yaml"
+    listy.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="mapping"):
+        load_scenario(listy)
+
+
+def test_unknown_preset_lists_presets() -> None:
+    with pytest.raises(ConfigError, match="unknown preset 'fast'; presets are: default, paper"):
+        load_scenario(None, "fast")
+
+
+def test_preset_extends_loop(tmp_path) -> None:
+    cfg = tmp_path / "loop.yaml"
+    cfg.write_text("presets:\n  a: {extends: b}\n  b: {extends: a}\n")
+    with pytest.raises(ConfigError, match="loop"):
+        load_scenario(cfg, "a")
+
+
+def test_urdf_paths_are_relative_to_the_config(tmp_path) -> None:
+    cfg = tmp_path / "arm.yaml"
+    cfg.write_text("urdf: robots/arm.urdf\n")
+    scenario, preset = load_scenario(cfg)
+    assert scenario.urdf == str((tmp_path / "robots" / "arm.urdf").resolve())
+    assert preset == "base"
+
+
+def test_overrides_by_alias_and_dotted_key() -> None:
+    s, _ = load_scenario(None)
+    s2 = apply_overrides(s, {"b_E": 0.3, "Gamma": 5.0, "afrbc.K2": [30, 15], "duration": 5})
+    assert s2.regions.b_external == 0.3 and s2.afrbc.gamma == 5.0
+    assert s2.afrbc.K2 == (30.0, 15.0) and s2.duration == 5.0
+    assert s.regions.b_external != 0.3  # frozen: the original is untouched
+    with pytest.raises(ConfigError, match="unknown parameter 'b_X'"):
+        apply_overrides(s, {"b_X": 1})
+    with pytest.raises(ConfigError, match="out of range"):
+        apply_overrides(s, {"b_E": -1})
+
+
+def test_scenario_round_trips_through_plain_data() -> None:
+    s, _ = load_scenario(None, "paper")
+    data = scenario_to_dict(s)
+    assert data["regions"]["push_max"] == "inf"
+    assert scenario_from_dict(data) == s

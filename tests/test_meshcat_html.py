@@ -1,0 +1,528 @@
+"""Meshcat HTML export: scene structure, size, server lifecycle, output errors, a real browser."""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import json
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import Any
+
+import meshcat.visualizer
+import numpy as np
+import pinocchio as pin
+import pytest
+import umsgpack
+
+from elregion import InvalidOutputPath, InvalidParameter, Robot
+from elregion.viz import meshcat_html
+from elregion.viz.meshcat_html import RegionShape, export_html
+
+ROOT = Path(__file__).resolve().parents[1]
+FPS = 30.0
+DURATION = 3.0  # [s]
+SIZE_BUDGET = 5_000_000  # [bytes]
+OUTER = RegionShape((0, 0, 0), (0, 1, 0), 0.56, 0.61, 0x9467BD, 0.25, "outer boundary")
+INNER = RegionShape((0, 0, 0), (0, 1, 0), 0.04, 0.10, 0x17BECF, 0.30, "inner boundary")
+
+
+# ----------------------------------------------------------------------------- helpers
+def exo_run(duration: float = DURATION, dt: float = 1e-3) -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(0.0, duration + dt / 2, dt)
+    return t, np.column_stack([0.5 * np.sin(t), 0.5 + 0.5 * np.sin(t)])
+
+
+def tool_positions(robot: Robot, q: np.ndarray) -> np.ndarray:
+    return np.array([robot.frame_pose(qi)[0] for qi in q])
+
+
+def scene_commands(html: str) -> list[dict]:
+    """The meshcat commands embedded in the page (base64 msgpack blobs)."""
+    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)
+    return [umsgpack.unpackb(base64.b64decode(b)) for b in blobs]
+
+
+def by_path(commands: list[dict], kind: str) -> dict[str, dict]:
+    return {c["path"]: c for c in commands if c["type"] == kind}
+
+
+def positions_of(command: dict) -> np.ndarray:
+    """Vertex positions (v, 3) of a set_object command with a BufferGeometry."""
+    attribute = command["object"]["geometries"][0]["data"]["attributes"]["position"]
+    return np.frombuffer(attribute["array"].data, dtype=np.float32).reshape(-1, 3)
+
+
+def server_pids() -> set[int]:
+    """Pids of live processes whose command line mentions meshcat's zmqserver."""
+    pids = set()
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            with contextlib.suppress(OSError):
+                if b"zmqserver" in (entry / "cmdline").read_bytes():
+                    pids.add(int(entry.name))
+    return pids
+
+
+needs_proc = pytest.mark.skipif(not Path("/proc/self").exists(), reason="needs Linux /proc")
+
+
+@pytest.fixture(scope="module")
+def exo_export(tmp_path_factory: pytest.TempPathFactory, exo: Robot):
+    t, q = exo_run()
+    tool = tool_positions(exo, q)
+    desired = tool + 0.01 * np.column_stack([np.cos(3 * t), 0 * t, np.sin(3 * t)])
+    out = tmp_path_factory.mktemp("html") / "exo.html"
+    before = server_pids() if Path("/proc/self").exists() else set()
+    start = time.perf_counter()
+    path = export_html(
+        exo, t, q, out, tool_path=tool, desired_path=desired, regions=(OUTER, INNER),
+        fps=FPS, title="exo2dof <test>",
+    )
+    elapsed = time.perf_counter() - start
+    after = server_pids() if Path("/proc/self").exists() else set()
+    html = path.read_text(encoding="utf-8")
+    return {
+        "path": path, "html": html, "commands": scene_commands(html), "t": t, "q": q,
+        "tool": tool, "desired": desired, "elapsed": elapsed, "new_servers": after - before,
+    }
+
+
+# ----------------------------------------------------------------------------- scene structure
+def test_one_animation_track_pair_per_moving_link_covering_the_run(exo_export) -> None:
+    (anim,) = [c for c in exo_export["commands"] if c["type"] == "set_animation"]
+    assert anim["options"] == {"play": True, "repetitions": math.inf}
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    assert set(clips) == {"/meshcat/elregion/robot/upper_arm", "/meshcat/elregion/robot/forearm"}
+    for clip in clips.values():
+        assert clip["fps"] == FPS
+        tracks = {track["name"]: track for track in clip["tracks"]}
+        assert set(tracks) == {".position", ".quaternion"}  # transforms only, no geometry
+        for track in tracks.values():
+            times = [key["time"] for key in track["keys"]]
+            assert times[0] == 0.0
+            assert times[-1] == pytest.approx(DURATION * FPS)
+            assert len(times) == round(DURATION * FPS) + 1
+            assert np.all(np.diff(times) > 0)
+    # The geometries hang below their link node; nothing else is animated.
+    objects = by_path(exo_export["commands"], "set_object")
+    assert "/meshcat/elregion/robot/upper_arm/upper_arm_1" in objects
+    assert "/meshcat/elregion/robot/forearm/forearm_1" in objects
+    assert "/meshcat/elregion/robot/forearm/tool_0" in objects
+
+
+def test_link_track_times_geometry_offset_is_pinocchios_placement(exo_export, exo: Robot) -> None:
+    (anim,) = [c for c in exo_export["commands"] if c["type"] == "set_animation"]
+    clip = {a["path"]: a["clip"] for a in anim["animations"]}["/meshcat/elregion/robot/forearm"]
+    tracks = {track["name"]: track for track in clip["tracks"]}
+    frame = 45  # t = 1.5 s
+    pos = tracks[".position"]["keys"][frame]["value"]
+    quat = tracks[".quaternion"]["keys"][frame]["value"]  # (x, y, z, w)
+    link = pin.XYZQUATToSE3(np.array(pos + quat)).homogeneous
+    offset_cmd = by_path(exo_export["commands"], "set_transform")[
+        "/meshcat/elregion/robot/forearm/tool_0"
+    ]
+    offset = np.array(offset_cmd["matrix"]).reshape(4, 4).T  # column-major
+    q = np.interp(1.5, exo_export["t"], exo_export["q"][:, 0]), np.interp(
+        1.5, exo_export["t"], exo_export["q"][:, 1]
+    )
+    geom = exo.visual_model()
+    data, geom_data = exo.model.createData(), geom.createData()
+    pin.forwardKinematics(exo.model, data, np.array(q))
+    pin.updateGeometryPlacements(exo.model, data, geom, geom_data)
+    expected = geom_data.oMg[geom.getGeometryId("tool_0")].homogeneous
+    np.testing.assert_allclose(link @ offset, expected, atol=1e-9)
+    np.testing.assert_allclose(expected[:3, 3], exo.frame_pose(np.array(q))[0], atol=1e-12)
+
+
+def test_paths_are_thinned_polylines_actual_solid_desired_dashed(exo_export) -> None:
+    objects = by_path(exo_export["commands"], "set_object")
+    actual = objects["/meshcat/elregion/paths/actual"]
+    desired = objects["/meshcat/elregion/paths/desired"]
+    assert actual["object"]["object"]["type"] == "Line"
+    assert desired["object"]["object"]["type"] == "LineSegments"
+    pts = positions_of(actual)
+    assert 2 <= len(pts) <= meshcat_html.MAX_PATH_POINTS < len(exo_export["tool"])
+    np.testing.assert_allclose(pts[[0, -1]], exo_export["tool"][[0, -1]], atol=1e-6)
+    dashes = positions_of(desired)
+    assert len(dashes) % 2 == 0 and 2 <= len(dashes) <= meshcat_html.MAX_PATH_POINTS
+    # Every dash end lies on the desired path (within the polyline's chord error).
+    gap = np.min(np.linalg.norm(dashes[:, None, :] - exo_export["desired"][None, ::5], axis=2), 1)
+    assert np.max(gap) < 2e-3
+
+
+def test_regions_are_bands_in_the_arm_plane_with_boundary_circles(exo_export) -> None:
+    objects = by_path(exo_export["commands"], "set_object")
+    base = "/meshcat/elregion/regions/outer_boundary"
+    band = positions_of(objects[f"{base}/band"])
+    radius = np.linalg.norm(band[:, [0, 2]], axis=1)
+    np.testing.assert_allclose(band[:, 1], 0.0, atol=1e-7)
+    assert radius.min() == pytest.approx(0.56, abs=1e-6)
+    assert radius.max() == pytest.approx(0.61, abs=1e-6)
+    for k, r in enumerate((0.56, 0.61)):
+        circle = positions_of(objects[f"{base}/boundary_{k}"])
+        np.testing.assert_allclose(np.linalg.norm(circle, axis=1), r, atol=1e-6)
+    material = objects[f"{base}/band"]["object"]["materials"][0]
+    assert material["transparent"] and material["opacity"] == 0.25
+    assert f"{base.replace('outer_boundary', 'inner_boundary')}/band" in objects
+
+
+def test_camera_looks_along_the_arm_plane_normal_and_frames_the_reach(exo_export) -> None:
+    props = [c for c in exo_export["commands"] if c["type"] == "set_property"]
+    camera = [c for c in props if c["path"] == "/Cameras/default/rotated/<object>"]
+    position = next(c["value"] for c in camera if c["property"] == "position")
+    fov = next(c["value"] for c in camera if c["property"] == "fov")
+    x, y, z = position[0], -position[2], position[1]  # the camera's frame is rotated about x
+    assert y < 0 and abs(x) < 1e-9 and abs(z) < 1e-9  # on the -y side, looking along +y
+    root = by_path(exo_export["commands"], "set_transform")["/meshcat/elregion"]
+    center = -np.array(root["matrix"]).reshape(4, 4).T[:3, 3]
+    assert np.linalg.norm(center) < 0.05  # the shoulder, centre of the outer band
+    # The outer boundary (0.61 m) fills most of the view's height, without being cut.
+    half_angle = math.degrees(math.atan(0.61 / abs(y)))
+    assert 0.7 * fov / 2 < half_angle < fov / 2
+    hidden = {c["path"] for c in props if c["property"] == "visible" and c["value"] is False}
+    assert {"/Grid", "/Axes"} <= hidden
+
+
+def test_file_is_self_contained_titled_and_within_budget(exo_export) -> None:
+    html = exo_export["html"]
+    assert exo_export["path"].stat().st_size < SIZE_BUDGET
+    assert "<title>exo2dof &lt;test&gt;</title>" in html
+    assert not re.search(r"<(script|link|img|iframe)[^>]+(src|href)\s*=", html, re.IGNORECASE)
+    assert 'id="elregion-legend"' in html
+
+
+def test_twenty_second_kilohertz_run_stays_well_under_budget(exo: Robot, tmp_path: Path) -> None:
+    t, q = exo_run(20.0)
+    tool = tool_positions(exo, q[::10])
+    out = export_html(exo, t, q, tmp_path / "long.html", tool_path=tool, desired_path=tool,
+                      regions=(OUTER, INNER))
+    assert out.stat().st_size < 0.5 * SIZE_BUDGET
+    (anim,) = [c for c in scene_commands(out.read_text()) if c["type"] == "set_animation"]
+    keys = anim["animations"][0]["clip"]["tracks"][0]["keys"]
+    assert len(keys) == 601 and keys[-1]["time"] == pytest.approx(600.0)
+
+
+def test_ur5_collada_meshes_are_embedded_with_one_material_per_geometry(tmp_path: Path) -> None:
+    ur5 = Robot.from_name("ur5")
+    t = np.linspace(0.0, 1.0, 101)
+    q = ur5.q_home + 0.3 * np.sin(np.outer(t, np.arange(1, ur5.n + 1)))
+    commands = scene_commands(export_html(ur5, t, q, tmp_path / "ur5.html").read_text())
+    meshes = [
+        c["object"]["object"] for c in commands
+        if c["type"] == "set_object" and c["object"]["object"]["type"] == "_meshfile_object"
+    ]
+    assert len(meshes) == len(ur5.visual_model().geometryObjects) == 7
+    geometry_types = {
+        g["type"] for c in commands if c["type"] == "set_object"
+        for g in c["object"].get("geometries", [])
+    }
+    assert "_meshfile" not in geometry_types  # deprecated: the viewer warns for each
+    for mesh in meshes:
+        assert mesh["format"] == "dae"
+        root = ET.fromstring(mesh["data"])
+        for geometry in (e for e in root.iter() if e.tag.endswith("geometry")):
+            prims = [c for m in geometry for c in m if c.tag.endswith(("triangles", "polylist"))]
+            assert len(prims) <= 1
+
+
+def test_dae_split_keeps_every_primitive_and_material() -> None:
+    from example_robot_data import getModelPath
+
+    folder = Path(getModelPath("ur_description/urdf/ur5_robot.urdf"))
+    text = (folder / "ur_description/meshes/ur5/visual/wrist1.dae").read_text()
+    split = meshcat_html._split_dae_primitives(text)
+    assert split is not None
+
+    def primitives(xml: str) -> list[tuple[str, str]]:
+        root = ET.fromstring(xml)
+        return sorted(
+            (e.get("material", ""), e.get("count", ""))
+            for e in root.iter() if e.tag.rpartition("}")[2] == "triangles"
+        )
+
+    assert primitives(split) == primitives(text)  # same triangles, same materials
+    root = ET.fromstring(split)
+    instances = [e for e in root.iter() if e.tag.rpartition("}")[2] == "instance_geometry"]
+    assert len(instances) == 3  # (2 materials + 1) geometries, each instanced once
+    assert meshcat_html._split_dae_primitives("not xml <") is None
+
+
+# ----------------------------------------------------------------------------- server lifecycle
+@needs_proc
+def test_no_server_process_is_left_after_an_export(exo_export) -> None:
+    assert exo_export["new_servers"] == set()
+    assert not server_pids() & exo_export["new_servers"]
+
+
+@needs_proc
+def test_keyboard_interrupt_stops_the_server_and_leaves_no_file(
+    exo: Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    before = server_pids()
+    running: set[int] = set()
+
+    def interrupted(self: object) -> str:
+        running.update(server_pids() - before)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(meshcat.visualizer.Visualizer, "static_html", interrupted)
+    t, q = exo_run(1.0)
+    with pytest.raises(KeyboardInterrupt):
+        export_html(exo, t, q, tmp_path / "run.html")
+    assert len(running) == 1  # the server was up while the scene was being built ...
+    assert not server_pids() & running  # ... and is gone now
+    assert list(tmp_path.iterdir()) == []
+
+
+@needs_proc
+def test_server_dies_with_a_killed_exporter(tmp_path: Path) -> None:
+    code = (
+        "import sys, time, numpy as np, meshcat.visualizer as mv\n"
+        "from elregion import Robot\n"
+        "from elregion.viz.meshcat_html import export_html\n"
+        "def hang(self):\n"
+        "    print('building', flush=True)\n"
+        "    time.sleep(60)\n"
+        "mv.Visualizer.static_html = hang\n"
+        f"robot = Robot.from_urdf({str(ROOT / 'robots/exo2dof/exo2dof.urdf')!r})\n"
+        f"export_html(robot, np.arange(3.0), np.zeros((3, 2)), {str(tmp_path / 'x.html')!r})\n"
+    )
+    path = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
+    env = dict(os.environ, PYTHONPATH=path)
+    before = server_pids()
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, env=env)
+    try:
+        assert proc.stdout is not None and proc.stdout.readline().strip() == b"building"
+        running = server_pids() - before
+        assert len(running) == 1
+    finally:
+        proc.kill()
+        proc.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while server_pids() & running and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not server_pids() & running  # the kernel killed it with its parent (PDEATHSIG)
+
+
+@needs_proc
+def test_a_dead_server_is_reported_at_once_not_waited_for(
+    exo: Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    before = server_pids()
+    draw = meshcat_html._draw_scene
+
+    def draw_then_crash(*args: Any, **kwargs: Any) -> None:
+        draw(*args, **kwargs)
+        for pid in server_pids() - before:
+            os.kill(pid, signal.SIGKILL)
+
+    monkeypatch.setattr(meshcat_html, "_draw_scene", draw_then_crash)
+    t, q = exo_run(1.0)
+    start = time.monotonic()
+    with pytest.raises(RuntimeError, match="server exited"):
+        export_html(exo, t, q, tmp_path / "run.html")
+    assert time.monotonic() - start < 10
+    assert list(tmp_path.iterdir()) == []
+
+
+# ----------------------------------------------------------------------------- bad input
+class _NoServer:
+    def __init__(self, *args: object, **kwargs: object) -> None:
+        raise AssertionError("the server must not start for bad input")
+
+
+def test_missing_output_folder_raises_before_anything_starts(
+    exo: Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    monkeypatch.setattr(meshcat_html, "_MeshcatServer", _NoServer)
+    t, q = exo_run(0.5)
+    with pytest.raises(InvalidOutputPath, match="output folder does not exist") as info:
+        export_html(exo, t, q, tmp_path / "missing" / "run.html")
+    assert "\n" not in str(info.value)
+    assert list(tmp_path.iterdir()) == []
+    (tmp_path / "a_file").write_text("x")
+    with pytest.raises(InvalidOutputPath, match="not a folder"):
+        export_html(exo, t, q, tmp_path / "a_file" / "run.html")
+    with pytest.raises(InvalidOutputPath, match="is a folder"):
+        export_html(exo, t, q, tmp_path)
+    assert [p.name for p in tmp_path.iterdir()] == ["a_file"]
+
+
+def test_failed_write_keeps_the_old_file_and_leaves_no_partial_one(
+    exo: Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    out = tmp_path / "run.html"
+    out.write_text("previous export")
+
+    def disk_full(src: object, dst: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(meshcat_html.os, "replace", disk_full)
+    t, q = exo_run(0.5)
+    with pytest.raises(InvalidOutputPath, match="No space left"):
+        export_html(exo, t, q, out)
+    assert out.read_text() == "previous export"
+    assert [p.name for p in tmp_path.iterdir()] == ["run.html"]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"q": np.zeros((5, 3))}, "invalid q"),
+        ({"t": np.array([0.0, 0.1, 0.1, 0.3, 0.4])}, "strictly increasing"),
+        ({"tool_path": np.zeros((5, 2))}, "tool_path"),
+        ({"fps": 0.0}, "fps"),
+        ({"regions": [object()]}, "RegionShape"),
+    ],
+)
+def test_malformed_input_is_rejected_without_a_server(
+    exo: Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kwargs: dict, match: str
+) -> None:
+    monkeypatch.setattr(meshcat_html, "_MeshcatServer", _NoServer)
+    args = {"t": np.linspace(0.0, 0.4, 5), "q": np.zeros((5, 2))} | kwargs
+    t, q = args.pop("t"), args.pop("q")
+    with pytest.raises(InvalidParameter, match=match):
+        export_html(exo, t, q, tmp_path / "x.html", **args)
+
+
+def test_region_shape_is_checked_and_normalised() -> None:
+    region = RegionShape([0, 0, 0], [0, 2, 0], 0.0, 0.1, (1.0, 0.5, 0.0))  # type: ignore[arg-type]
+    assert region.normal == (0.0, 1.0, 0.0) and region.color == 0xFF8000
+    assert region == RegionShape((0, 0, 0), (0, 1, 0), 0, 0.1, 0xFF8000)
+    for bad in (
+        {"r_inner": 0.2, "r_outer": 0.1},
+        {"r_inner": -0.1},
+        {"normal": (0, 0, 0)},
+        {"center": (0, 0)},
+        {"color": (2.0, 0, 0)},
+        {"opacity": 1.5},
+        {"label": ""},
+    ):
+        args = {"center": (0, 0, 0), "normal": None, "r_inner": 0.0, "r_outer": 0.1} | bad
+        with pytest.raises(InvalidParameter):
+            RegionShape(**args)
+
+
+# ----------------------------------------------------------------------------- real browser
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+browser = pytest.mark.skipif(
+    CHROMIUM is None, reason="needs headless Chromium: `chromium` is not on PATH"
+)
+# Messages Chromium itself logs for a software-rendered WebGL page, and three.js's Collada banner.
+BENIGN = re.compile(
+    r"GL Driver Message|GPU stall due to ReadPixels|software WebGL|ColladaLoader: File version"
+)
+
+
+def run_chromium(
+    page: Path, shot: Path, budget_ms: int, profile: Path, timeout: float = 40.0
+) -> tuple[list[str], list[str]]:
+    """Open ``page`` headless, screenshot it after ``budget_ms`` of virtual time.
+
+    Returns the unexpected console messages (uncaught errors, console.error/warn/log) and the
+    http(s)/ws URLs the page tried to fetch (from Chromium's net log; all name lookups fail).
+    """
+    net_log = profile.with_suffix(".netlog.json")
+    args = [
+        str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu",
+        "--disable-background-networking", "--no-first-run", "--disable-component-update",
+        "--disable-sync", f"--user-data-dir={profile}", "--enable-unsafe-swiftshader",
+        "--enable-logging=stderr", "--v=0", "--window-size=800,600", "--hide-scrollbars",
+        "--host-resolver-rules=MAP * ~NOTFOUND", f"--log-net-log={net_log}",
+        f"--virtual-time-budget={budget_ms}", f"--screenshot={shot}", page.as_uri(),
+    ]
+    proc = subprocess.Popen(
+        args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+    )
+    try:
+        _, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        pytest.fail(f"chromium did not finish within {timeout:g} s")
+    finally:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)  # helpers of this browser only (own session)
+    assert shot.exists(), err.decode(errors="replace")[-2000:]
+    console = re.findall(r':CONSOLE[^\]]*\] "(.*)", source:', err.decode(errors="replace"))
+    events = json.loads(net_log.read_text())
+    start_job = events["constants"]["logEventTypes"]["URL_REQUEST_START_JOB"]
+    fetched = [
+        e["params"]["url"] for e in events["events"]
+        if e["type"] == start_job and "file://" in e["params"].get("network_isolation_key", "")
+        and re.match(r"(https?|wss?)://", e["params"].get("url", ""))
+    ]
+    return [m for m in console if not BENIGN.search(m)], fetched
+
+
+def arm_masks(png: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Pixels of the upper arm's blue and the forearm's orange (URDF materials, shaded)."""
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(png).convert("RGB")).astype(int)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    blue = (b > r + 60) & (b > g + 25)
+    orange = (r > 150) & (r > g + 40) & (g > b + 30)
+    return blue, orange
+
+
+@pytest.mark.browser
+@browser
+def test_browser_detectors_catch_an_error_and_a_fetch(tmp_path: Path) -> None:
+    page = tmp_path / "broken.html"
+    page.write_text(
+        '<html><body><img src="http://example.com/x.png">'
+        "<script>undefinedFunction();</script></body></html>"
+    )
+    errors, fetched = run_chromium(page, tmp_path / "broken.png", 300, tmp_path / "profile")
+    assert any("Uncaught ReferenceError" in e for e in errors)
+    assert fetched == ["http://example.com/x.png"]
+
+
+@pytest.mark.browser
+@browser
+def test_exported_page_shows_the_arm_in_two_poses_without_errors(
+    exo_export, tmp_path: Path
+) -> None:
+    shots = []
+    for budget in (1000, 2500):
+        shot = tmp_path / f"exo_{budget}ms.png"
+        errors, fetched = run_chromium(exo_export["path"], shot, budget, tmp_path / f"p{budget}")
+        assert errors == []
+        assert fetched == []
+        shots.append(arm_masks(shot))
+    arms = []
+    for blue, orange in shots:
+        assert blue.sum() > 1000 and orange.sum() > 1000  # both links drawn, not a blank view
+        arm = blue | orange
+        rows, cols = np.nonzero(arm)
+        assert max(np.ptp(rows), np.ptp(cols)) > 150  # large: the arm spans > 150 px of 800x600
+        arms.append(arm)
+    moved = np.logical_xor(*arms).sum() / np.logical_or(*arms).sum()
+    assert moved > 0.3  # two different poses
+
+
+@pytest.mark.browser
+@browser
+def test_ur5_collada_meshes_load_in_the_browser(tmp_path: Path) -> None:
+    ur5 = Robot.from_name("ur5")
+    t = np.linspace(0.0, 1.0, 31)
+    page = export_html(ur5, t, np.tile(ur5.q_home, (len(t), 1)), tmp_path / "ur5.html")
+    shot = tmp_path / "ur5.png"
+    errors, fetched = run_chromium(page, shot, 800, tmp_path / "profile")
+    assert errors == [] and fetched == []
+    from PIL import Image
+
+    rgb = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    dark = np.all(rgb < 90, axis=2)  # UR5's black joint housings (the background is light)
+    blue = (rgb[..., 2] > rgb[..., 0] + 30) & (rgb[..., 2] < 160)  # its blue-grey end caps
+    assert dark.sum() > 5000 and blue.sum() > 1000
