@@ -38,6 +38,7 @@ presets:
     task_space:
       alpha_x: 20.0        # paper 0.2: the Jᵀ pull is weak along the radial direction near q2 = 0
       radius: 1.0          # [m] tracking region x_b − x_d: covers the workspace (paper: unstated)
+      pull_max: 3.0        # [rad/s] cap on |Jᵀ Δε_x|: a large error must not ask for a runaway speed
       printed: false       # (29) with min and its minus sign; (22) with normalised gates
     afrbc:
       K2: [20.0, 10.0]     # [N·m·s/rad], paper [1.5, 1.2]: too soft to follow the push
@@ -48,7 +49,8 @@ presets:
       alpha1: resolved     # (33) read as the minimum-norm correction that makes A1ᵀv = s (the
                            # Lyapunov design), applied to the damped resolved rate J#ẋ_d: on the
                            # trajectory v = J#ẋ_d, where the bare minimum-norm reading gives 0
-      alpha1_eps: 1.0e-3
+      alpha1_eps: 0.1      # [(rad/s)²]: damps the correction where |A1| < 0.3 rad/s, where
+                           # it is ill-conditioned (with 1e-3 a UR5 wrist chatters at 1 kHz)
       feedforward: nominal_fuzzy   # Pinocchio's (wrong) model + a fuzzy residual on q
       approximator: per_joint
       inputs: q
@@ -72,6 +74,7 @@ presets:
     task_space:
       alpha_x: 0.2
       radius: 0.1          # [m] (unstated in the paper)
+      pull_max: .inf       # no cap
       printed: true        # (29) with max, (22) with the raw product
     afrbc:
       K2: [1.5, 1.2]

@@ -91,6 +91,9 @@ class TaskSpaceParams:
                         lo_open=True)
     radius: float = _f(1.0, "float", "tracking-region radius x_b − x_d [m]", lo=0, lo_open=True)
     Ne: int = _f(2, "int", "even order of the tracking-region function (16)", lo=2, even=True)
+    pull_max: float = _f(3.0, "float", "cap on the joint-space task pull |Jᵀ Δε_x| [rad/s] "
+                         "(inf: none): a large error must not ask for a runaway speed", lo=0,
+                         lo_open=True)
     k_p: float = _f(10.0, "float", "k_p when its tuning is off [-]", lo=0, lo_open=True)
     k_x: float = _f(10.0, "float", "k_x when its tuning is off [-]", lo=0, lo_open=True)
     tune_kp: bool = _f(True, "bool", "fuzzy tuning of k_p (designed table)")
@@ -110,9 +113,13 @@ class AFRBCParams:
     """The adaptive fuzzy-region-based controller, eqs. (33), (42), (43)."""
 
     K2: Any = _f(None, "vector", "gain K2 of (42) [N·m·s/rad], one value or one per joint "
-                 "(paper: [1.5, 1.2]; null: 40 1/s times the diagonal of M(q_home))", lo=0,
-                 nullable=True)
-    Lambda: Any = _f(1.0, "vector", "robust gain Λ = diag(w_M) of (42) [N·m]", lo=0)
+                 "(paper: [1.5, 1.2]; null: the inertia-weighted K2(q) = K2_bandwidth · M̂(q))",
+                 lo=0, nullable=True)
+    K2_bandwidth: float = _f(40.0, "float", "κ of K2(q) = κ M̂(q) when K2 is null [1/s]", lo=0,
+                             lo_open=True)
+    Lambda: Any = _f(None, "vector", "robust gain Λ = diag(w_M) of (42) [N·m] (null: 0 with "
+                     "the inertia-weighted K2, else half of K2 times the boundary layer)", lo=0,
+                     nullable=True)
     boundary_layer: float = _f(0.05, "float", "boundary layer of Λ sat(z2/φ) [rad/s] "
                                "(0: the paper's sgn)", lo=0)
     gamma: float = _f(100.0, "float", "adaptation gain Γ of (43) [-] (paper: 0.1)", lo=0)
@@ -125,7 +132,8 @@ class AFRBCParams:
     ff_sigma_threshold: float = _f(0.05, "float", "resolved: σ_min below which J# is damped [m]",
                                    lo=0, lo_open=True)
     ff_lambda_max: float = _f(0.05, "float", "resolved: largest damping of J# [m]", lo=0)
-    alpha1_eps: float = _f(1e-3, "float", "regularisation ε of (33) [(rad/s)²]", lo=0,
+    alpha1_eps: float = _f(0.1, "float", "regularisation ε of (33) [(rad/s)²]: the correction "
+                           "is damped where |A1| < √ε, where it is ill-conditioned", lo=0,
                            lo_open=True)
     feedforward: str = _f("nominal_fuzzy", "str", "fuzzy (the paper's approximator alone), "
                           "nominal_fuzzy (Pinocchio's nominal model + fuzzy residual), nominal",
@@ -144,6 +152,10 @@ class AFRBCParams:
                         "(differentiated α1, low-passed) or reference (q̈_d)",
                         choices=("filtered", "reference"))
     alpha_dot_filter: float = _f(0.01, "float", "time constant of the α̇1 filter [s]", lo=0)
+    tuning_filter: float = _f(0.02, "float", "time constant of a low-pass on the tuned β/η, "
+                              "k_p, k_x [s] (0: none). They depend on velocities, so unfiltered "
+                              "they close a fast, high-gain velocity loop that chatters at 1 kHz",
+                              lo=0)
     posture_gain: float = _f(2.0, "float", "null-space posture gain of redundant robots [1/s]",
                              lo=0)
     null_damping: float = _f(0.01, "float", "damping of the null-space projector [m]", lo=0,
@@ -225,6 +237,9 @@ class Scenario:
     task: str | None = _f(None, "str", "position or pose (null: pose for 6+ joints)",
                           choices=("position", "pose"), nullable=True)
     lock: Any = _f([], "names", "joints to lock")
+    length: float | None = _f(None, "float", "characteristic length L scaling the angular rows "
+                              "of a pose task [m] (null: half the reach)", lo=0, lo_open=True,
+                              nullable=True)
     controller: str = _f("afrbc", "str", "afrbc, region, dls, pinv or transpose",
                          choices=("afrbc", "region", "dls", "pinv", "transpose"))
     duration: float = _f(20.0, "float", "run length [s]", lo=0, lo_open=True)

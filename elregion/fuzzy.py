@@ -1161,3 +1161,71 @@ class PerJointBasis:
             f"<PerJointBasis: {len(self._bases)} joint bases, rules {list(self.rule_counts)}, "
             f"total {self.rule_count}>"
         )
+
+
+class JointGaussianBasis:
+    """Every joint's own fuzzy basis ξ_j(q_j) or ξ_j(q_j, q̇_j), evaluated in one pass.
+
+    The same bases as one :class:`FuzzyBasis` per joint over ``[(lo_j, hi_j, p)]`` (and
+    ``(dlo, dhi, p)`` for q̇_j), vectorised across the joints for the 1 kHz control step: a few
+    array operations instead of a Python loop over joints.
+
+    Args:
+        q_ranges: Per joint ``(lo, hi)`` of the q sets [rad], shape (n, 2).
+        sets: Gaussian sets per input p ≥ 2.
+        sigma: Gaussian width [rad] (default: the centre spacing, as :class:`FuzzyBasis`).
+        dq_range: ``(lo, hi)`` of the q̇ sets [rad/s], or None for bases on q only.
+        dq_sigma: Width of the q̇ sets [rad/s] (default: their spacing).
+
+    Raises:
+        InvalidParameter: On invalid ranges, set count or widths.
+    """
+
+    def __init__(self, q_ranges: ArrayLike, sets: int,
+                 sigma: float | None = None, dq_range: tuple[float, float] | None = None,
+                 dq_sigma: float | None = None) -> None:
+        r = np.asarray(q_ranges, dtype=float)
+        if r.ndim != 2 or r.shape[1] != 2 or not np.all(r[:, 0] < r[:, 1]):
+            raise InvalidParameter("q_ranges", r.tolist(), "(n, 2) rows lo < hi [rad]")
+        if isinstance(sets, bool) or not isinstance(sets, (int, np.integer)) or sets < 2:
+            raise InvalidParameter("sets", sets, "an integer number of sets >= 2")
+        frac = np.linspace(0.0, 1.0, sets)
+        self._lo, self._hi = r[:, :1].copy(), r[:, 1:].copy()
+        self._centres = self._lo + (self._hi - self._lo) * frac  # (n, p)
+        spacing = (self._hi - self._lo) / (sets - 1)
+        widths = spacing if sigma is None else np.full_like(spacing, float(sigma))
+        if np.any(~(widths > 0)):
+            raise InvalidParameter("sigma", sigma, "a width > 0")
+        self._inv_w = 1.0 / widths
+        self._lo1, self._hi1 = self._lo[:, 0], self._hi[:, 0]
+        self.n, self.sets = r.shape[0], int(sets)
+        self._dq = None
+        if dq_range is not None:
+            dlo, dhi = (float(v) for v in dq_range)
+            if not dlo < dhi:
+                raise InvalidParameter("dq_range", dq_range, "lo < hi [rad/s]")
+            dspacing = (dhi - dlo) / (sets - 1)
+            dw = dspacing if dq_sigma is None else float(dq_sigma)
+            if not dw > 0:
+                raise InvalidParameter("dq_sigma", dq_sigma, "a width > 0")
+            self._dq = (dlo, dhi, dlo + (dhi - dlo) * frac, 1.0 / dw)
+        self.rule_count = self.sets * (self.sets if self._dq is not None else 1)
+
+    def __repr__(self) -> str:
+        inputs = "q_j, q̇_j" if self._dq is not None else "q_j"
+        return (f"JointGaussianBasis({self.n} joints, {self.rule_count} rules each over "
+                f"({inputs}), {self.rule_count * self.n} in all)")
+
+    def _memberships(self, x: np.ndarray, lo, hi, centres, inv_w) -> np.ndarray:
+        z = (np.minimum(np.maximum(x, lo), hi)[:, None] - centres) * inv_w
+        mu = np.exp(-(z * z))
+        return mu / mu.sum(axis=1, keepdims=True)
+
+    def __call__(self, q: np.ndarray, dq: np.ndarray | None = None) -> np.ndarray:
+        """ξ of every joint, shape (rule_count, n): column j is ξ_j (it sums to 1)."""
+        mu = self._memberships(q, self._lo1, self._hi1, self._centres, self._inv_w)
+        if self._dq is None:
+            return mu.T
+        dlo, dhi, dcentres, dinv = self._dq
+        nu = self._memberships(dq, dlo, dhi, dcentres, dinv)
+        return (mu[:, :, None] * nu[:, None, :]).reshape(self.n, -1).T

@@ -32,6 +32,7 @@ Task space, eqs. (16)–(22) and (28)–(30), read as follows (DESIGN §2.1, §2
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -41,6 +42,7 @@ from elregion.exceptions import InvalidParameter
 
 __all__ = [
     "JointPush",
+    "region_push_factor",
     "TaskPull",
     "TaskRegionShape",
     "internal_task_potential",
@@ -74,6 +76,21 @@ class JointPush:
     capped: np.ndarray
 
 
+def region_push_factor(rho: float, scale: float, coefficient: float, alpha_s: float,
+                       N: int) -> tuple[float, float]:
+    """One region's α_s c max(f, 0)^{N−1} ∂f/∂ρ and its potential α_s c max(f, 0)^N / N.
+
+    The push of the region is the factor times ∂ρ/∂q (before any cap).
+    """
+    r = max(rho, 1e-12)
+    f = scale * (1.0 / (r * r) - 1.0)
+    if f <= 0.0:
+        return 0.0, 0.0
+    fn1 = f ** (N - 1)
+    return alpha_s * coefficient * fn1 * scale * (-2.0 / (r * r * r)), \
+        alpha_s * coefficient / N * fn1 * f
+
+
 def joint_push(
     rho: Sequence[float],
     grad_rho: Sequence[np.ndarray],
@@ -104,19 +121,17 @@ def joint_push(
     capped = np.zeros(k, dtype=bool)
     for i in range(k):
         r = max(float(rho[i]), 1e-12)
-        f = scales[i] * (1.0 / (r * r) - 1.0)
-        f_all[i] = f
-        if f <= 0.0:
+        f_all[i] = scales[i] * (1.0 / (r * r) - 1.0)
+        factor, pot = region_push_factor(r, scales[i], coefficients[i], alpha_s, N)
+        if pot == 0.0:
             continue
-        df_drho = scales[i] * (-2.0 / (r * r * r))
-        factor = alpha_s * coefficients[i] * f ** (N - 1) * df_drho
         g = factor * grad_rho[i]
         norm = float(np.sqrt(g @ g))
         if norm > push_max:
             g = g * (push_max / norm)
             capped[i] = True
         push += g
-        potential += alpha_s * coefficients[i] / N * f**N
+        potential += pot
     return JointPush(push=push, potential=potential, rho=np.asarray(rho, dtype=float), f=f_all,
                      capped=capped)
 
@@ -135,14 +150,18 @@ def tracking_potential(
         printed: Use the gradient exactly as printed in (29): k_p max(0, f_E)^{N−1} ∂f_E/∂Δx.
     """
     u = dx / radius
-    f_e = float(np.sum(u**Ne)) - 1.0
-    dfe = Ne * u ** (Ne - 1) / radius
+    if Ne == 2:  # the common case, with fewer array operations (this runs at 1 kHz)
+        f_e = float(u @ u) - 1.0
+        dfe = u * (2.0 / radius)
+    else:
+        f_e = float(np.sum(u**Ne)) - 1.0
+        dfe = Ne * u ** (Ne - 1) / radius
     m = min(0.0, f_e)
     potential = k_p / N * (1.0 - m**N)
     if printed:
-        grad = k_p * max(0.0, f_e) ** (N - 1) * dfe
+        grad = dfe * (k_p * max(0.0, f_e) ** (N - 1))
     else:
-        grad = -k_p * m ** (N - 1) * dfe
+        grad = dfe * (-k_p * m ** (N - 1))
     return potential, grad, f_e
 
 
@@ -167,6 +186,11 @@ class TaskRegionShape:
             raise InvalidParameter("task region radii", (self.a, self.a_r), "0 < a < a_r [m]")
         _check_order(self.Ni)
 
+    @property
+    def c(self) -> float:
+        """(a^Ni − a_r^Ni)/a_r^Ni: the value of f_IR on the internal region's boundary."""
+        return (self.a**self.Ni - self.a_r**self.Ni) / self.a_r**self.Ni
+
 
 def internal_task_potential(
     x: np.ndarray, region: TaskRegionShape, k_x: float, *, N: int = 2
@@ -181,17 +205,21 @@ def internal_task_potential(
     """
     Ni = region.Ni
     v = (x - region.center) / region.a_r
-    f_ir = float(np.sum(v**Ni)) - 1.0
-    c = (region.a**Ni - region.a_r**Ni) / region.a_r**Ni
+    f_ir = (float(v @ v) if Ni == 2 else float(np.sum(v**Ni))) - 1.0
+    c = region.c
     outside = k_x / N**2 * c ** (N * N)
-    m = min(0.0, f_ir)
-    h = min(0.0, m**N - c**N)
+    if f_ir >= 0.0:  # outside the transition region: constant
+        return outside, _ZERO_LIKE(x), outside
+    h = f_ir**N - c**N
+    if h >= 0.0:  # inside the internal region: zero
+        return 0.0, _ZERO_LIKE(x), outside
     potential = k_x / N**2 * h**N
-    if h == 0.0 or m == 0.0:
-        return potential, np.zeros_like(x), outside
-    dfir = Ni * v ** (Ni - 1) / region.a_r
-    grad = k_x * h ** (N - 1) * m ** (N - 1) * dfir
-    return potential, grad, outside
+    dfir = v * (2.0 / region.a_r) if Ni == 2 else Ni * v ** (Ni - 1) / region.a_r
+    return potential, dfir * (k_x * h ** (N - 1) * f_ir ** (N - 1)), outside
+
+
+def _ZERO_LIKE(x: np.ndarray) -> np.ndarray:  # noqa: N802 - reads as a constant
+    return np.zeros(x.shape)
 
 
 @dataclass(frozen=True)
@@ -240,11 +268,10 @@ def task_pull(
         Ne: Even order ≥ 2 of the tracking region.
         printed: Use (22) and (29) as printed (raw product, max in the gradient).
     """
-    _check_order(N)
     pe, dpe, f_e = tracking_potential(dx, radius, k_p, N=N, Ne=Ne, printed=printed)
     k = len(regions)
     if k == 0:
-        return TaskPull(pull=alpha_x * dpe, potential=alpha_x * pe, f_e=f_e, gates=np.zeros(0))
+        return TaskPull(pull=alpha_x * dpe, potential=alpha_x * pe, f_e=f_e, gates=_NO_GATES)
     values, grads, outs = [], [], []
     for region, kx in zip(regions, k_x):
         p, g, out = internal_task_potential(x_pos, region, kx, N=N)
@@ -252,20 +279,26 @@ def task_pull(
         grads.append(g)
         outs.append(out)
     if printed:
-        gates = np.array(values)
+        gates = values
         dgates = grads
     else:
-        gates = np.array([v / o for v, o in zip(values, outs)])
+        gates = [v / o for v, o in zip(values, outs)]
         dgates = [g / o for g, o in zip(grads, outs)]
-    prod = float(np.prod(gates))
+    prod = math.prod(gates)
     pull = dpe * prod
     potential = pe * prod
     for i in range(k):
-        others = float(np.prod(np.delete(gates, i)))
+        if not dgates[i].any() and not grads[i].any():
+            potential += (outs[i] if not printed else 0.0) - values[i]
+            continue
+        others = math.prod(gates[:i] + gates[i + 1:])
         # P_E Σ_i ∂g_i Π_{j≠i} g_j − Σ_i ∂P_Ii: both act on the translation rows only.
-        pull[position_rows] += pe * dgates[i] * others - grads[i]
+        pull[position_rows] += pe * others * dgates[i] - grads[i]
         potential += (outs[i] if not printed else 0.0) - values[i]
     if printed:
-        potential += sum(kx / N * ((r.a**r.Ni - r.a_r**r.Ni) / r.a_r**r.Ni) ** N
-                         for r, kx in zip(regions, k_x))
-    return TaskPull(pull=alpha_x * pull, potential=alpha_x * potential, f_e=f_e, gates=gates)
+        potential += sum(kx / N * r.c**N for r, kx in zip(regions, k_x))
+    return TaskPull(pull=alpha_x * pull, potential=alpha_x * potential, f_e=f_e,
+                    gates=np.array(gates))
+
+
+_NO_GATES = np.zeros(0)

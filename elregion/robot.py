@@ -196,6 +196,17 @@ def _validate_with_yourdfpy(path: Path, text: str) -> None:
         raise MalformedURDF(f"invalid URDF {path}: {first}")
 
 
+def _axis_rows(selection: np.ndarray) -> np.ndarray | None:
+    """Indices of the twist rows a selection picks, if every row is a unit axis; else None."""
+    rows = []
+    for row in selection:
+        k = int(np.argmax(np.abs(row)))
+        if not (np.isclose(row[k], 1.0) and np.allclose(np.delete(row, k), 0.0)):
+            return None
+        rows.append(k)
+    return np.array(rows, dtype=np.intp)
+
+
 def _frame_depth(model: pin.Model, frame_id: int) -> int:
     return len(model.supports[model.frames[frame_id].parentJoint])
 
@@ -346,6 +357,11 @@ class Robot:
             [1.0, 1.0, 1.0, self.task.length, self.task.length, self.task.length]
         )
         self._position_selection = self.task.selection[:, :3]
+        self._fast_rows = _axis_rows(self.task.selection)
+        self._row_scale = np.where(np.arange(6) >= 3, self.task.length, 1.0)[
+            self._fast_rows if self._fast_rows is not None else slice(0, 0)
+        ][:, None]
+        self._tril = np.tril_indices(self.n, -1)
         self._visual_model: pin.GeometryModel | None = None
 
     # ------------------------------------------------------------------ construction
@@ -576,23 +592,31 @@ class Robot:
             pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacement(model, data, fid)
         placement = data.oMf[fid]
-        p, R = placement.translation.copy(), placement.rotation.copy()
-        J = self._scaled_selection @ pin.getFrameJacobian(model, data, fid, _LWA)
+        p, R = placement.translation.copy(), placement.rotation.copy()  # views into data
+        J = self._select(pin.getFrameJacobian(model, data, fid, _LWA))
         dJ = (
-            self._scaled_selection @ pin.getFrameJacobianTimeVariation(model, data, fid, _LWA)
+            self._select(pin.getFrameJacobianTimeVariation(model, data, fid, _LWA))
             if jacobian_dot
             else None
         )
         M = C = G = None
         if dynamics:
-            M = pin.crba(model, data, q)
-            M = np.triu(M) + np.triu(M, 1).T
-            C = pin.computeCoriolisMatrix(model, data, q, dq).copy()
+            M = pin.crba(model, data, q)  # upper triangle only: mirror it
+            M[self._tril] = M.T[self._tril]
+            C = pin.computeCoriolisMatrix(model, data, q, dq)
             G = pin.computeGeneralizedGravity(model, data, q).copy()
         return Terms(q, dq, p, R, self._coordinates(p, R), J, dJ, M, C, G)
 
+    def _select(self, J6: np.ndarray) -> np.ndarray:
+        """Task rows of a (6, n) world-aligned frame Jacobian, angular rows scaled by L."""
+        if self._fast_rows is None:
+            return self._scaled_selection @ J6
+        return J6[self._fast_rows] * self._row_scale
+
     def _coordinates(self, p: np.ndarray, R: np.ndarray) -> np.ndarray:
         if self.task.kind == "position":
+            if self._fast_rows is not None:
+                return p[self._fast_rows]
             return self._position_selection @ p
         return self._scaled_selection @ np.concatenate([p, pin.log3(R)])
 
@@ -620,6 +644,8 @@ class Robot:
         L(ω − ω_d), so that the task Jacobian maps joint velocities to the error rate.
         """
         if self.task.kind == "position":
+            if self._fast_rows is not None:
+                return p[self._fast_rows] - p_d[self._fast_rows]
             return self._position_selection @ (p - p_d)
         return self._scaled_selection @ np.concatenate([p - p_d, pin.log3(R @ R_d.T)])
 
@@ -657,7 +683,8 @@ class Robot:
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix M(q), shape (n, n)."""
         M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        M[self._tril] = M.T[self._tril]
+        return M
 
     def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """Coriolis matrix C(q, dq), shape (n, n), with Ṁ − 2C skew-symmetric."""

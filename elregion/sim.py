@@ -14,6 +14,7 @@ regions, trajectory, controller); :func:`simulate` runs them and returns a
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -160,16 +161,16 @@ def load_robot(scenario: Scenario) -> Robot:
     """The plant of a scenario (a URDF file or a robot name; default: the exoskeleton)."""
     if scenario.urdf:
         return Robot.from_urdf(scenario.urdf, frame=scenario.frame, task=scenario.task,
-                               lock=scenario.lock)
+                               lock=scenario.lock, length=scenario.length)
     return Robot.from_name(scenario.robot or "exo2dof", frame=scenario.frame, task=scenario.task,
-                           lock=scenario.lock)
+                           lock=scenario.lock, length=scenario.length)
 
 
 def singular_sets(robot: Robot, scenario: Scenario) -> SingularityReport:
     """The robot's singular sets (cached per robot, task and discovery settings)."""
     sp = scenario.singularities
     key = (str(robot.urdf_path), robot.frame, robot.task.kind, tuple(robot.joint_names),
-           sp.measure, sp.samples, sp.seed)
+           robot.task.length, sp.measure, sp.samples, sp.seed)
     if key not in _REPORT_CACHE:
         _REPORT_CACHE[key] = find_singular_sets(robot, measure=sp.measure, samples=sp.samples,
                                                 seed=sp.seed)
@@ -227,8 +228,7 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
                         np.minimum(hi + 0.3, robot.sample_upper)], axis=1)
     q_range[:, 1] = np.maximum(q_range[:, 1], q_range[:, 0] + 1e-3)
     controller = make_controller(scenario.controller, scenario, model, control_regions,
-                                 task_regions,
-                                 q_range=q_range, torque_limit=limit)
+                                 task_regions, q_range=q_range, torque_limit=limit)
     return Setup(scenario, preset, robot, model, report, regions, task_regions, trajectory,
                  controller, q0, dq0, limit)
 
@@ -318,9 +318,13 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     log_kx = np.full((steps + 1, nti), np.nan)
     log_theta = np.full(steps + 1, np.nan)
 
+    has_friction = bool(np.any(viscous) or np.any(coulomb))
+    neg_limit = -limit
+
     def accel(q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        friction = -viscous * v - coulomb * np.tanh(v / v_c)
-        return robot.forward_dynamics(q, v, tau + friction)
+        if has_friction:
+            tau = tau - viscous * v - coulomb * np.tanh(v / v_c)
+        return robot.forward_dynamics(q, v, tau)
 
     q, v = setup.q0.copy(), setup.dq0.copy()
     controller.reset()
@@ -333,7 +337,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         qm = q if noise_q is None else q + noise_q[k]
         vm = v if noise_dq is None else v + noise_dq[k]
         out = controller.compute(tk, qm, vm, ref.at(k))
-        tau = np.clip(out.tau, -limit, limit)
+        tau = np.maximum(np.minimum(out.tau, limit), neg_limit)
         # Log the plant's own state (what really happened), with what the controller decided.
         p_k, R_k = robot.frame_pose(q)
         log_q[k], log_dq[k], log_p[k] = q, v, p_k
@@ -343,7 +347,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         log_s[k] = measure.value(q)
         for i, region in enumerate(regions):
             log_rho[k, i] = region.rho(q)
-        lg = out.log
+        lg = out.log or {}
         if "coefficients" in lg and nr:
             log_coef[k] = lg["coefficients"]
         if "k_p" in lg:
@@ -352,8 +356,8 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
             log_kx[k] = lg["k_x"]
         if "theta_norm" in lg:
             log_theta[k] = lg["theta_norm"]
-        if not (np.all(np.isfinite(out.tau_raw)) and np.all(np.isfinite(q))
-                and np.all(np.isfinite(v))):
+        # A sum is finite only if every term is: one check for torque and state.
+        if not math.isfinite(float(out.tau_raw.sum() + q.sum() + v.sum())):
             diverged, diverged_at, last = True, float(tk), k
             break
         if progress is not None and k % 100 == 0:
@@ -364,7 +368,8 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         for _ in range(plant.substeps):
             q, v = _rk4(accel, q, v, applied, h)
         controller.integrate(out.theta_rate, dt)
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))) or np.max(np.abs(v)) > \
+        speed = float(np.abs(v).max())
+        if not (math.isfinite(speed) and math.isfinite(float(q.sum()))) or speed > \
                 DIVERGENCE_SPEED:
             diverged, diverged_at, last = True, float(t[k + 1]), k
             break
@@ -398,7 +403,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         k_x=log_kx[keep],
         theta_norm=log_theta[keep],
         region_kinds=tuple(r.kind for r in regions),
-        region_names=tuple(r.singular_set.describe() for r in regions),
+        region_names=tuple(r.describe() for r in regions),
         torque_limit=limit.copy(),
         position_axes=robot.task.selection[robot.task.position_rows, :3].copy(),
         diverged=diverged,

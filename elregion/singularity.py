@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,6 +27,7 @@ from elregion.robot import Robot
 __all__ = [
     "JointRegion",
     "MeasureRegion",
+    "ValueRegion",
     "SingularSet",
     "SingularityMeasure",
     "SingularityReport",
@@ -77,7 +79,17 @@ class SingularityMeasure:
 
     def value(self, q: np.ndarray) -> float:
         """s(q)."""
-        sv = np.linalg.svd(self.robot.jacobian(q), compute_uv=False)
+        J = self.robot.jacobian(q)
+        if J.shape[0] == 2:  # closed forms for planar tasks (logged at every sample)
+            if self.kind == "abs_det" and J.shape[1] == 2:
+                return abs(float(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]))
+            JJt = J @ J.T
+            a, b, c = float(JJt[0, 0]), float(JJt[0, 1]), float(JJt[1, 1])
+            half = 0.5 * (a - c)
+            root = math.sqrt(half * half + b * b)
+            lo, hi = max(0.5 * (a + c) - root, 0.0), 0.5 * (a + c) + root
+            return math.sqrt(lo) if self.kind == "sigma_min" else math.sqrt(lo * hi)
+        sv = np.linalg.svd(J, compute_uv=False)
         return self._from_singular_values(sv)
 
     def _from_singular_values(self, sv: np.ndarray) -> float:
@@ -571,6 +583,10 @@ class _Region:
         """Normalised distance ρ(q) alone (cheaper than :meth:`distance`)."""
         return self.distance(q)[0]
 
+    def describe(self) -> str:
+        """The set(s) the region surrounds, e.g. ``q2 = 0``."""
+        return self.singular_set.describe()
+
     def region_function(self, q: np.ndarray) -> tuple[float, np.ndarray]:
         """Region function f(q) (≥ 0 inside the region) and its gradient, shape (n,)."""
         rho, grad = self.distance(q)
@@ -605,6 +621,13 @@ class JointRegion(_Region):
             f"JointRegion({self.kind}, {self.singular_set.describe()}, b={self.radius:.4g} rad)"
         )
 
+    def rho(self, q: np.ndarray) -> float:
+        """ρ = |q_j − c|/b alone."""
+        d = q[self.joint] - self.value
+        if self.revolute:
+            d = (d + math.pi) % (2 * math.pi) - math.pi
+        return abs(float(d)) / self.radius
+
     def distance(self, q: np.ndarray) -> tuple[float, np.ndarray]:
         """ρ = |q_j − c|/b (wrapped for revolute joints) and ∂ρ/∂q."""
         d = q[self.joint] - self.value
@@ -613,6 +636,47 @@ class JointRegion(_Region):
         grad = np.zeros(self._n)
         grad[self.joint] = (1.0 if d >= 0 else -1.0) / self.radius
         return abs(d) / self.radius, grad
+
+
+class ValueRegion(_Region):
+    """Region around a set ``q_D = c_D`` of several joints: ρ = ‖q_D − c_D‖/b.
+
+    The joint-space distance to such a set is exact (a planar 3R arm's stretched set
+    {q2 = 0, q3 = 0}); angles are wrapped.
+    """
+
+    def __init__(self, singular_set: SingularSet, radius: float, *, revolute: np.ndarray,
+                 normalized: bool = True) -> None:
+        super().__init__(singular_set, radius, normalized)
+        if singular_set.values is None:
+            raise InvalidParameter("singular set", singular_set.describe(), "a set q_D = c_D")
+        self.joints = np.array(singular_set.joints, dtype=np.intp)
+        self.values = np.array(list(singular_set.values.values()), dtype=float)
+        self.revolute = np.asarray(revolute, dtype=bool)[self.joints]
+        self._n = len(singular_set.q)
+
+    def __repr__(self) -> str:
+        return f"ValueRegion({self.kind}, {self.singular_set.describe()}, b={self.radius:.4g} rad)"
+
+    def _offset(self, q: np.ndarray) -> np.ndarray:
+        d = q[self.joints] - self.values
+        return np.where(self.revolute, (d + np.pi) % (2 * np.pi) - np.pi, d)
+
+    def rho(self, q: np.ndarray) -> float:
+        """ρ = ‖q_D − c_D‖/b alone."""
+        d = self._offset(q)
+        return math.sqrt(float(d @ d)) / self.radius
+
+    def distance(self, q: np.ndarray) -> tuple[float, np.ndarray]:
+        """ρ and ∂ρ/∂q (along q_D − c_D; +q_D at the set itself, a fixed choice)."""
+        d = self._offset(q)
+        norm = math.sqrt(float(d @ d))
+        grad = np.zeros(self._n)
+        if norm > 1e-15:
+            grad[self.joints] = d / (norm * self.radius)
+        else:
+            grad[self.joints[0]] = 1.0 / self.radius
+        return norm / self.radius, grad
 
 
 class MeasureRegion(_Region):
@@ -626,23 +690,32 @@ class MeasureRegion(_Region):
 
     def __init__(self, singular_set: SingularSet, radius: float, measure: SingularityMeasure,
                  joint_factors: tuple[tuple[int, float], ...] = (), *,
-                 normalized: bool = True) -> None:
+                 normalized: bool = True, others: tuple[SingularSet, ...] = ()) -> None:
         super().__init__(singular_set, radius, normalized)
         self.measure = measure
         self.factors = joint_factors if measure.kind == "abs_det" else ()
-        q = singular_set.q
-        s, g = self._deflated(q)
-        norm = float(np.linalg.norm(g))
-        if norm < 1e-12:
+        # Every coupled set shares the one measure, so they share one region; it is as large as
+        # the largest calibration among them.
+        self.sets = (singular_set, *others)
+        s_b = []
+        for member in self.sets:
+            q = member.q
+            _, g = self._deflated(q)
+            norm = float(np.linalg.norm(g))
+            if norm < 1e-12:
+                continue
+            s_b.append(self._deflated(q + radius * g / norm)[0])
+        if not s_b:
             raise InvalidParameter("singular set", singular_set.describe(), "a set where ∇s ≠ 0")
-        probe = q + radius * g / norm
-        self.s_b = max(self._deflated(probe)[0], 1e-12)
+        self.s_b = max(max(s_b), 1e-12)
+
+    def describe(self) -> str:
+        """The coupled sets the region surrounds, joined by ``|``."""
+        return " | ".join(m.describe() for m in self.sets)
 
     def __repr__(self) -> str:
-        return (
-            f"MeasureRegion({self.kind}, {self.singular_set.describe()}, b={self.radius:.4g} rad, "
-            f"s_b={self.s_b:.4g})"
-        )
+        sets = "; ".join(m.describe() for m in self.sets)
+        return f"MeasureRegion({self.kind}, {sets}, b={self.radius:.4g} rad, s_b={self.s_b:.4g})"
 
     def _deflated(self, q: np.ndarray) -> tuple[float, np.ndarray]:
         # s_c is smooth across q_j = c but 0/0 on it: evaluate a hair beside the set there.
@@ -702,12 +775,20 @@ def make_regions(
         if s.values is not None and len(s.joints) == 1
     )
     regions: list[_Region] = []
+    coupled = [s for s in report.sets if s.values is None]
     for s in report.sets:
         b = b_external if s.kind == "external" else b_internal
         if s.values is not None and len(s.joints) == 1:
             regions.append(
                 JointRegion(s, b, revolute=bool(robot.revolute[s.joints[0]]), normalized=normalized)
             )
-        else:
-            regions.append(MeasureRegion(s, b, meas, factors, normalized=normalized))
+        elif s.values is not None:
+            regions.append(ValueRegion(s, b, revolute=robot.revolute, normalized=normalized))
+    if coupled:
+        # One region for every coupled set: they share the measure, and separate regions on it
+        # would all light up wherever it is small. Its kind is external if any set is.
+        coupled.sort(key=lambda s: s.kind != "external")
+        b = b_external if coupled[0].kind == "external" else b_internal
+        regions.append(MeasureRegion(coupled[0], b, meas, factors, normalized=normalized,
+                                     others=tuple(coupled[1:])))
     return regions

@@ -9,6 +9,7 @@ task-space image and gives the controller q̇_d.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -108,8 +109,7 @@ def make_trajectory(robot: Robot, params: TrajectoryParams,
                            vec(params.frequency, "frequency"), vec(params.phase, "phase"))
 
 
-@dataclass(frozen=True)
-class Reference:
+class Reference(NamedTuple):
     """The reference at one instant, as a controller receives it.
 
     Attributes:

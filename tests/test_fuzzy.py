@@ -849,6 +849,6 @@ def test_plot_fuzzy_surface_errors(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []  # a failed plot leaves no file, not even a temp one
 
     monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
-    with pytest.raises(ImportError, match=r"pip install elregion\[viz\]"):
+    with pytest.raises(ImportError, match=r"pip install 'matplotlib"):
         plot_fuzzy_surface("kx", tmp_path / "kx.png")
     assert not os.listdir(tmp_path)

@@ -40,6 +40,8 @@ def _exo_push(q: np.ndarray, b: float = 0.3, coef: float = 3.0, push_max: float 
 @given(st.floats(0.01, 0.6), st.floats(-3, 3))
 @settings(max_examples=200, deadline=None)
 def test_joint_push_is_the_gradient_of_the_potential(q2, q1) -> None:
+    if abs(q2 - 0.3) < 1e-4:
+        return  # C^(N-1) at the region's radius: central differences straddle it
     q = np.array([q1, q2])
     out = _exo_push(q)
     np.testing.assert_allclose(out.push, fd(lambda x: _exo_push(x).potential, q), rtol=1e-5,

@@ -35,6 +35,7 @@ the task, N = I − Jᵀ(JJᵀ + λ²I)⁻¹J, so the task keeps priority.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -43,13 +44,14 @@ from elregion.config import AFRBCParams, RegionParams, TaskSpaceParams
 from elregion.controllers.base import Controller, Output
 from elregion.fuzzy import (
     FuzzyBasis,
+    JointGaussianBasis,
     RegionTuner,
     kp_system,
     kx_system,
     table_i_system,
     table_ii_system,
 )
-from elregion.potentials import TaskRegionShape, joint_push, task_pull
+from elregion.potentials import TaskRegionShape, region_push_factor, task_pull
 from elregion.robot import Robot
 from elregion.singularity import JointRegion, wrap_angle
 from elregion.trajectories import Reference
@@ -105,14 +107,28 @@ class AFRBC(Controller):
         self.regions = list(regions)
         self.task_regions = list(task_regions)
         self.rp, self.tp, self.p = region_params, task_params, params
-        if params.K2 is None:
-            # Scale with the arm: a closed-loop bandwidth of about 40 rad/s on every joint.
-            self.K2 = np.maximum(40.0 * np.diag(model.mass_matrix(model.q_home)), 1.0)
+        # K2 null: the inertia-weighted gain K2(q) = κ M̂(q), a velocity loop of bandwidth κ in
+        # every direction. A diagonal K2 that suits the heavy joints makes the light, coupled
+        # directions (a stretched Panda's) far faster than 1 kHz sampling allows.
+        self.K2_matrix = params.K2 is None
+        if self.K2_matrix:
+            self.K2 = params.K2_bandwidth * np.diag(model.mass_matrix(model.q_home)).copy()
         else:
             self.K2 = _vector(params.K2, n, "afrbc.K2")
-        self.Lambda = _vector(params.Lambda, n, "afrbc.Lambda")
+        if params.Lambda is None:
+            # With K2(q) = κ M̂(q) the switching term is off unless asked for; with a diagonal K2,
+            # Λ sat(z2/φ) adds at most half of K2 inside the boundary layer.
+            self.Lambda = np.zeros(n) if self.K2_matrix else 0.5 * self.K2 * max(
+                params.boundary_layer, 1e-3)
+        else:
+            self.Lambda = _vector(params.Lambda, n, "afrbc.Lambda")
         self.redundant = n > model.task.dim
         self._pos_rows = model.task.position_rows
+        mp = int(self._pos_rows.sum())
+        # The translation rows come first in every task space (x, y, z, then rx, ry, rz).
+        self._pos_slice = slice(0, mp)
+        self._diag_m = np.diag_indices(model.task.dim)
+        self._eye_n = np.eye(n)
         self._scales = [r.scale for r in self.regions]
         self._radii = [r.radius for r in self.regions]
         self._tuners = [self._make_tuner(r) for r in self.regions]
@@ -160,22 +176,26 @@ class AFRBC(Controller):
             self.bases = [FuzzyBasis(specs, p.basis_sigma)]
             self.rule_count = self.bases[0].rule_count
         else:
+            self.joint_basis = JointGaussianBasis(
+                qr, p.sets, p.basis_sigma, tuple(dqr) if with_dq else None, p.basis_sigma)
             self.bases = []
-            for j in range(n):
-                specs = [(float(qr[j, 0]), float(qr[j, 1]), p.sets)]
-                if with_dq:
-                    specs.append((float(dqr[0]), float(dqr[1]), p.sets))
-                self.bases.append(FuzzyBasis(specs, p.basis_sigma))
-            self.rule_count = sum(b.rule_count for b in self.bases)
+            self.rule_count = self.joint_basis.rule_count * n
 
     def reset(self) -> None:
         """Θ̂ = 0, filters cleared."""
         super().reset()
-        rows = self.bases[0].rule_count if self.bases else 0
+        if self.bases:
+            rows = self.bases[0].rule_count
+        elif self.use_fuzzy:
+            rows = self.joint_basis.rule_count
+        else:
+            rows = 0
         self.theta = np.zeros((rows, self.model.n)) if self.use_fuzzy else None
         self._alpha1_prev: np.ndarray | None = None
         self._alpha1_dot = np.zeros(self.model.n)
         self._t_prev: float | None = None
+        self._filtered: dict[str, dict[int, float]] = {}
+        self._t_filter: float | None = None
 
     # -------------------------------------------------------------- the law
     def _basis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -184,62 +204,116 @@ class AFRBC(Controller):
             x = np.concatenate([q, dq]) if self._with_dq else q
             xi = self.bases[0](x)
             return np.repeat(xi[:, None], self.model.n, axis=1)
-        cols = [
-            b(np.array([q[j], dq[j]]) if self._with_dq else q[j:j + 1])
-            for j, b in enumerate(self.bases)
-        ]
-        return np.stack(cols, axis=1)
+        return self.joint_basis(q, dq)
+
+    def _smooth(self, key: str, index: int, value: float, t: float) -> float:
+        """First-order low-pass of a tuned coefficient (time constant ``tuning_filter``)."""
+        tau = self.p.tuning_filter
+        if tau <= 0.0:
+            return value
+        state = self._filtered.setdefault(key, {})
+        last = state.get(index)
+        if last is None or self._t_filter is None or t <= self._t_filter:
+            state[index] = value
+            return value
+        h = t - self._t_filter
+        state[index] = last + (h / (tau + h)) * (value - last)
+        return state[index]
+
+    def _joint_push(self, q: np.ndarray, dq: np.ndarray, t: float = 0.0):
+        """Δε_q (27) with the tuned β/η; returns (push, P_s, ρ per region, coefficients)."""
+        rp = self.rp
+        push = np.zeros(self.model.n)
+        potential = 0.0
+        rhos, coeffs = [], []
+        for i, (region, tuner, b) in enumerate(zip(self.regions, self._tuners, self._radii)):
+            if isinstance(region, JointRegion):
+                # ρ = d/b along one joint: scalar arithmetic, no gradient vector.
+                j = region.joint
+                d = q[j] - region.value
+                if region.revolute:
+                    d = (d + math.pi) % (2 * math.pi) - math.pi
+                rho = abs(d) / b
+                rhos.append(rho)
+                if rho >= 1.0:
+                    coeffs.append(1.0)
+                    continue
+                sign = 1.0 if d >= 0 else -1.0
+                coef = self._smooth("region", i, float(tuner(q, dq, rho, -sign * dq[j])), t)
+                factor, pot = region_push_factor(rho, region.scale, coef, rp.alpha_s, rp.N)
+                g = factor * sign / b
+                if abs(g) > rp.push_max:
+                    g = math.copysign(rp.push_max, g)
+                push[j] += g
+            else:
+                rho, grad = region.distance(q)
+                rhos.append(rho)
+                if rho >= 1.0:
+                    coeffs.append(1.0)
+                    continue
+                coef = self._smooth("region", i, float(tuner(q, dq, rho, -b * float(grad @ dq))),
+                                    t)
+                factor, pot = region_push_factor(rho, region.scale, coef, rp.alpha_s, rp.N)
+                g = factor * grad
+                norm = math.sqrt(float(g @ g))
+                if norm > rp.push_max:
+                    g = g * (rp.push_max / norm)
+                push += g
+            coeffs.append(coef)
+            potential += pot
+        return push, potential, rhos, coeffs
 
     def compute(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> Output:
         """Torque (42) and the adaptation rate (43) at a measured state."""
-        model, p, rp, tp = self.model, self.p, self.rp, self.tp
-        n = model.n
-        terms = model.update(q, dq, dynamics=self.use_nominal, jacobian_dot=False)
+        model, p, tp = self.model, self.p, self.tp
+        terms = model.update(q, dq, dynamics=self.use_nominal or self.K2_matrix,
+                             jacobian_dot=False)
         J = terms.J
-
-        # Joint-space push (27) with the tuned β/η.
-        rhos, grads, coeffs = [], [], []
-        for region, tuner, b in zip(self.regions, self._tuners, self._radii):
-            rho, g = region.distance(q)
-            approach = -b * float(g @ dq)
-            rhos.append(rho)
-            grads.append(g)
-            coeffs.append(float(tuner(q, dq, rho, approach)) if rho < 1.0 else 1.0)
-        push = joint_push(rhos, grads, self._scales, coeffs, alpha_s=rp.alpha_s, N=rp.N,
-                          push_max=rp.push_max) if self.regions else None
-        eps_q = push.push if push is not None else np.zeros(n)
+        eps_q, p_s, rhos, coeffs = self._joint_push(q, dq, t)
 
         # Task-space pull (28) with the tuned k_p, k_x.
         dx = model.task_error(terms.p, terms.R, ref.p_d, ref.R_d)
-        ddx = J @ dq - ref.dx_d
-        pos = self._pos_rows
+        xdot = J @ dq
+        ddx = xdot - ref.dx_d
+        pos = self._pos_slice
         e_vec, de_vec = dx[pos], ddx[pos]
-        e = float(np.sqrt(e_vec @ e_vec))
+        e = math.sqrt(float(e_vec @ e_vec))
         if tp.tune_kp:
-            de = float(e_vec @ de_vec) / e if e > 1e-12 else float(np.sqrt(de_vec @ de_vec))
-            k_p = float(kp_system(e, de))
+            de = float(e_vec @ de_vec) / e if e > 1e-12 else math.sqrt(float(de_vec @ de_vec))
+            k_p = self._smooth("k_p", 0, float(kp_system(e, de)), t)
         else:
             k_p = tp.k_p
         x_pos = terms.x[pos]
-        v_pos = (J @ dq)[pos]
         k_x = []
-        for region in self.task_regions:
-            if tp.tune_kx:
+        if self.task_regions:
+            v_pos = xdot[pos]
+            for i, region in enumerate(self.task_regions):
                 r_vec = x_pos - region.center
-                dist = float(np.sqrt(r_vec @ r_vec))
-                rate = float(r_vec @ v_pos) / dist if dist > 1e-12 else 0.0
-                k_x.append(float(kx_system(dist - region.a, rate)))
-            else:
-                k_x.append(tp.k_x)
-        pull = task_pull(dx, x_pos, pos, self.task_regions, k_p, k_x, alpha_x=tp.alpha_x,
-                         radius=tp.radius, N=rp.N, Ne=tp.Ne, printed=tp.printed)
+                dist = math.sqrt(float(r_vec @ r_vec))
+                if not tp.tune_kx:
+                    k_x.append(tp.k_x)
+                elif dist >= region.a_r:
+                    # Outside the transition region P_I is constant: k_x acts on nothing, and
+                    # reads "none" (NA), as the paper's Fig. 14 shows away from the region.
+                    k_x.append(1.0)
+                else:
+                    rate = float(r_vec @ v_pos) / dist if dist > 1e-12 else 0.0
+                    k_x.append(self._smooth("k_x", i, float(kx_system(dist - region.a, rate)), t))
+        pull = task_pull(dx, x_pos, self._pos_rows, self.task_regions, k_p, k_x,
+                         alpha_x=tp.alpha_x, radius=tp.radius, N=self.rp.N, Ne=tp.Ne,
+                         printed=tp.printed)
         eps_x = pull.pull
+        task_term = J.T @ eps_x
+        size = math.sqrt(float(task_term @ task_term))
+        if size > tp.pull_max:  # a bounded pull: Δε_x scaled, its direction kept
+            eps_x = eps_x * (tp.pull_max / size)
+            task_term = task_term * (tp.pull_max / size)
 
         # A1 (34); for a redundant robot the push and the posture act in the task's null space.
-        task_term = J.T @ eps_x
         if self.redundant:
-            JJt = J @ J.T + p.null_damping**2 * np.eye(J.shape[0])
-            N_proj = np.eye(n) - J.T @ np.linalg.solve(JJt, J)
+            JJt = J @ J.T
+            JJt[self._diag_m] += p.null_damping**2
+            N_proj = self._eye_n - J.T @ np.linalg.solve(JJt, J)
             A1 = task_term + N_proj @ (eps_q + p.posture_gain * (q - ref.q_d))
         else:
             A1 = eps_q + task_term
@@ -249,61 +323,64 @@ class AFRBC(Controller):
         a2 = float(A1 @ A1)
         if p.alpha1 == "min_norm":
             v = A1 * (s / (a2 + p.alpha1_eps))
-        elif p.alpha1 in ("projected", "resolved"):
+        elif p.alpha1 == "simple":
+            v = ref.dq_d
+        else:
             v0 = ref.dq_d if p.alpha1 == "projected" else self._resolved_rate(J, ref)
             v = v0 + A1 * ((s - float(A1 @ v0)) / (a2 + p.alpha1_eps))
-        else:
-            v = ref.dq_d
         alpha1 = v - A1
         z2 = dq - alpha1
 
-        # α̇1: differentiated and low-passed, or the reference acceleration.
-        if p.alpha_dot == "reference":
-            alpha1_dot = ref.ddq_d
-        else:
-            if self._alpha1_prev is not None and self._t_prev is not None and t > self._t_prev:
-                h = t - self._t_prev
-                raw = (alpha1 - self._alpha1_prev) / h
-                k = h / (p.alpha_dot_filter + h)
-                self._alpha1_dot = self._alpha1_dot + k * (raw - self._alpha1_dot)
-            alpha1_dot = self._alpha1_dot
-            self._alpha1_prev, self._t_prev = alpha1, t
-
         # Feedforward f̂ ≈ Mα̇1 + Cα1 + G (41).
-        ff = np.zeros(n)
-        if self.use_nominal:
-            ff += terms.M @ alpha1_dot + terms.C @ alpha1 + terms.G
         rate = None
-        xi = None
+        if self.use_nominal:
+            ff = terms.M @ self._alpha1_rate(t, alpha1, ref) + terms.C @ alpha1 + terms.G
+        else:
+            ff = np.zeros(model.n)
         if self.use_fuzzy:
             xi = self._basis(q, dq)
-            ff += np.einsum("rj,rj->j", self.theta, xi)
-            rate = -p.gamma * xi * z2[None, :]
+            ff += (self.theta * xi).sum(axis=0)
+            rate = xi * (-p.gamma * z2)
             # Projection onto |Θ̂| ≤ θ_max: no outward rate at the bound.
-            at_bound = (np.abs(self.theta) >= p.theta_max) & (np.sign(rate) == np.sign(self.theta))
-            rate = np.where(at_bound, 0.0, rate)
+            if self._theta_peak >= p.theta_max:
+                at_bound = (np.abs(self.theta) >= p.theta_max) & (rate * self.theta > 0)
+                rate[at_bound] = 0.0
 
         if p.boundary_layer > 0:
-            robust = self.Lambda * np.clip(z2 / p.boundary_layer, -1.0, 1.0)
+            robust = self.Lambda * np.minimum(np.maximum(z2 * (1.0 / p.boundary_layer), -1.0), 1.0)
         else:
             robust = self.Lambda * np.sign(z2)
-        tau_raw = -A1 - self.K2 * z2 + ff - robust
+        damping = self.p.K2_bandwidth * (terms.M @ z2) if self.K2_matrix else self.K2 * z2
+        tau_raw = -A1 - damping + ff - robust
         log = {
-            "coefficients": np.array(coeffs),
-            "rho": np.array(rhos),
+            "coefficients": coeffs,
+            "rho": rhos,
             "k_p": k_p,
-            "k_x": np.array(k_x),
-            "push_norm": float(np.linalg.norm(eps_q)),
-            "pull_norm": float(np.linalg.norm(eps_x)),
+            "k_x": k_x,
+            "push_norm": math.sqrt(float(eps_q @ eps_q)),
+            "theta_norm": self._theta_norm,
+            "potential": p_s + pull.potential,
             "z2": z2,
             "A1": A1,
             "alpha1": alpha1,
             "eps_x": eps_x,
             "s": s,
-            "theta_norm": float(np.linalg.norm(self.theta)) if self.theta is not None else 0.0,
-            "potential": (push.potential if push is not None else 0.0) + pull.potential,
         }
-        return Output(tau=self.saturate(tau_raw), tau_raw=tau_raw, theta_rate=rate, log=log)
+        self._t_filter = t
+        return Output(self.saturate(tau_raw), tau_raw, rate, log)
+
+    def _alpha1_rate(self, t: float, alpha1: np.ndarray, ref: Reference) -> np.ndarray:
+        """α̇1: differentiated and low-passed, or the reference acceleration q̈_d."""
+        p = self.p
+        if p.alpha_dot == "reference":
+            return ref.ddq_d
+        if self._alpha1_prev is not None and self._t_prev is not None and t > self._t_prev:
+            h = t - self._t_prev
+            k = h / (p.alpha_dot_filter + h)
+            self._alpha1_dot = self._alpha1_dot + ((alpha1 - self._alpha1_prev) * (k / h)
+                                                   - self._alpha1_dot * k)
+        self._alpha1_prev, self._t_prev = alpha1, t
+        return self._alpha1_dot
 
     def _resolved_rate(self, J: np.ndarray, ref: Reference) -> np.ndarray:
         """v0 = J# ẋ_d (+ the null-space part of q̇_d), J# damped near singularities.
@@ -312,18 +389,45 @@ class AFRBC(Controller):
         Chiaverini's variable damping), so v0 stays bounded at a singular configuration.
         """
         p = self.p
-        m = J.shape[0]
-        sigma_min = float(np.linalg.svd(J, compute_uv=False)[-1])
+        JJt = J @ J.T
+        if JJt.shape[0] == 2:  # closed forms: this runs at 1 kHz
+            a, b, c = float(JJt[0, 0]), float(JJt[0, 1]), float(JJt[1, 1])
+            half = 0.5 * (a - c)
+            sigma_min = math.sqrt(max(0.5 * (a + c) - math.sqrt(half * half + b * b), 0.0))
+        else:
+            sigma_min = math.sqrt(max(float(np.linalg.eigvalsh(JJt)[0]), 0.0))
         lam2 = 0.0
         if sigma_min < p.ff_sigma_threshold:
             lam2 = p.ff_lambda_max**2 * (1.0 - (sigma_min / p.ff_sigma_threshold) ** 2)
-        J_pinv = J.T @ np.linalg.inv(J @ J.T + lam2 * np.eye(m))
-        v0 = J_pinv @ ref.dx_d
+        JJt[self._diag_m] += lam2
+        if JJt.shape[0] == 2:
+            a, c = a + lam2, c + lam2
+            det = a * c - b * b
+            x0, x1 = float(ref.dx_d[0]), float(ref.dx_d[1])
+            w = np.array([(c * x0 - b * x1) / det, (a * x1 - b * x0) / det])
+        else:
+            w = np.linalg.solve(JJt, ref.dx_d)
+        v0 = J.T @ w
         if self.redundant:
-            v0 = v0 + (np.eye(self.model.n) - J_pinv @ J) @ ref.dq_d
+            J_pinv_J = J.T @ np.linalg.solve(JJt, J)
+            v0 = v0 + ref.dq_d - J_pinv_J @ ref.dq_d
         return v0
+
+    @property
+    def _theta_peak(self) -> float:
+        return float(np.abs(self.theta).max()) if self.theta is not None and self.theta.size \
+            else 0.0
+
+    @property
+    def _theta_norm(self) -> float:
+        if self.theta is None:
+            return 0.0
+        return math.sqrt(float((self.theta * self.theta).sum()))
 
     def integrate(self, rate: np.ndarray | None, dt: float) -> None:
         """Θ̂ ← clip(Θ̂ + dt·rate, −θ_max, θ_max)."""
         if rate is not None and self.theta is not None:
-            self.theta = np.clip(self.theta + dt * rate, -self.p.theta_max, self.p.theta_max)
+            theta = self.theta + dt * rate
+            if self._theta_peak >= self.p.theta_max or not np.isinf(self.p.theta_max):
+                theta = np.minimum(np.maximum(theta, -self.p.theta_max), self.p.theta_max)
+            self.theta = theta

@@ -9,7 +9,7 @@ integrates the rate, and :meth:`Controller.step` does the same for a real-time l
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
@@ -20,8 +20,7 @@ from elregion.trajectories import JointTrajectory, Reference, sample_reference
 __all__ = ["Controller", "Output"]
 
 
-@dataclass(frozen=True)
-class Output:
+class Output(NamedTuple):
     """What a controller computes at one sample.
 
     Attributes:
@@ -34,7 +33,7 @@ class Output:
     tau: np.ndarray
     tau_raw: np.ndarray
     theta_rate: np.ndarray | None = None
-    log: dict = field(default_factory=dict)
+    log: dict | None = None
 
 
 class Controller(ABC):
@@ -55,6 +54,7 @@ class Controller(ABC):
             raise InvalidParameter("torque_limit", limit.tolist(),
                                    f"{model.n} limits > 0 [N·m]")
         self.torque_limit = limit
+        self._neg_limit = -limit
         self.theta: np.ndarray | None = None
         self._trajectory: JointTrajectory | None = None
         self._last_t: float | None = None
@@ -96,7 +96,7 @@ class Controller(ABC):
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """Clip a torque to the limits."""
-        return np.clip(tau, -self.torque_limit, self.torque_limit)
+        return np.maximum(np.minimum(tau, self.torque_limit), self._neg_limit)
 
     # -------------------------------------------------------------- real-time use
     def set_trajectory(self, trajectory: JointTrajectory) -> None:

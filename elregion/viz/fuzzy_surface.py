@@ -1,6 +1,6 @@
 """Input-output surfaces of the fuzzy tuners, like the paper's Figs. 1 and 3.
 
-matplotlib is optional (``pip install elregion[viz]``) and imported only when a plot is drawn;
+matplotlib is optional (``pip install 'matplotlib>=3.7'``) and imported only when a plot is drawn;
 the figure is rendered with the Agg canvas, without pyplot, so no global backend state changes.
 """
 
@@ -71,7 +71,7 @@ def plot_fuzzy_surface(system_name: str, out_path: str | os.PathLike[str]) -> No
         from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the 3-D projection)
     except ImportError as e:
         raise ImportError(
-            "plot_fuzzy_surface needs matplotlib: pip install elregion[viz]"
+            "plot_fuzzy_surface needs matplotlib: pip install 'matplotlib>=3.7'"
         ) from e
 
     system, xlabel, ylabel, zlabel, title = SURFACES[system_name]

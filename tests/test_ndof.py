@@ -1,0 +1,66 @@
+"""Beyond the planar arm: UR5 and Panda scenarios, and robots no test names."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from elregion.config import Scenario, load_scenario
+from elregion.resources import bundled_configs
+from elregion.sim import build, simulate
+from tests.conftest import planar_urdf
+
+SHORT = 3.0  # [s]: the full 10 s runs are `elregion compare --config configs/<robot>.yaml`
+
+
+def _run(config: str, preset: str, controller: str = "afrbc", duration: float = SHORT):
+    s, _ = load_scenario(bundled_configs()[config], preset)
+    s = dataclasses.replace(s, controller=controller, duration=duration)
+    setup = build(s, preset)
+    return setup, simulate(setup)
+
+
+@pytest.mark.parametrize("config, preset", [("ur5", "elbow"), ("ur5", "elbow_pose"),
+                                            ("ur5", "wrist"), ("panda", "reach")])
+def test_scenarios_run_and_leave_their_regions(config, preset) -> None:
+    setup, r = _run(config, preset)
+    m = r.metrics()
+    assert not m["diverged"]
+    assert m["exit_singular_region_s"] is not None and m["exit_singular_region_s"] <= 0.5
+    assert m["max_abs_torque_nm"] <= float(setup.torque_limit.max()) + 1e-9
+    assert (abs(r.tau) <= setup.torque_limit + 1e-9).all()
+    assert m["task_rmse_m"] <= 10e-3  # over the whole (short) run here
+
+
+def test_ur5_starts_inside_a_singular_region_and_leaves() -> None:
+    _, r = _run("ur5", "elbow_pose", duration=1.0)
+    assert r.in_region[0]
+    assert r.metrics()["exit_singular_region_s"] <= 0.5
+
+
+def test_panda_pushes_in_the_null_space_of_its_redundant_task() -> None:
+    setup, _ = _run("panda", "reach", duration=0.2)
+    ctrl = setup.controller
+    assert setup.robot.n == 7 and setup.robot.task.dim == 3 and ctrl.redundant
+
+
+def test_inverse_jacobian_blows_up_where_afrbc_does_not() -> None:
+    # the wrist passes through wrist_2_joint = 0, an interior singular set
+    _, pinv = _run("ur5", "wrist", "pinv", duration=6.0)
+    _, afrbc = _run("ur5", "wrist", "afrbc", duration=6.0)
+    assert pinv.metrics()["max_abs_commanded_torque_nm"] > 1e3
+    assert afrbc.metrics()["max_abs_commanded_torque_nm"] < 200
+    assert afrbc.metrics()["min_singularity_measure"] > 100 * pinv.metrics()[
+        "min_singularity_measure"]
+
+
+@pytest.mark.parametrize("text", [
+    planar_urdf([0.4, 0.3, 0.2], name="planar3r"),
+    planar_urdf([0.35, 0.3], offsets=[0.2, 0.4], name="offset2r"),
+])
+def test_a_robot_no_test_names_runs_from_its_urdf_alone(text, write_urdf) -> None:
+    path = write_urdf(text)
+    r = simulate(build(Scenario(urdf=str(path), duration=2.0)))
+    m = r.metrics()
+    assert not m["diverged"] and m["task_rmse_m"] < 5e-3
