@@ -371,9 +371,10 @@ def build_parser() -> argparse.ArgumentParser:
     cmp_.add_argument("--quiet", action="store_true", help="no progress bars")
     cmp_.set_defaults(func=_cmd_compare)
 
-    from elregion import sweep
+    from elregion import bench, sweep
 
     sweep.add_parser(sub)
+    bench.add_parser(sub)
 
     plot = sub.add_parser("plot", help="redraw the figures of a saved run (.npz)")
     plot.add_argument("run", metavar="FILE.npz", help="a run saved with simulate --out")

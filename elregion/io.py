@@ -49,6 +49,12 @@ def check_output_path(path: str | os.PathLike[str] | None, *, what: str = "outpu
         raise InvalidOutputPath(f"{what} {p}: folder {parent} does not exist")
     if not os.access(parent, os.W_OK | os.X_OK):
         raise InvalidOutputPath(f"{what} {p}: folder {parent} is not writable")
+    try:  # permissions can lie (root, read-only mounts): try it
+        with tempfile.TemporaryFile(dir=parent):
+            pass
+    except OSError as e:
+        raise InvalidOutputPath(f"{what} {p}: folder {parent} is not writable ({e.strerror})"
+                                ) from None
     return p
 
 

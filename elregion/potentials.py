@@ -23,11 +23,14 @@ Task space, eqs. (16)–(22) and (28)–(30), read as follows (DESIGN §2.1, §2
   f_IR = Σ_j ((x_j − x_rj)/a_r)^{N_i} − 1, c = (a^{N_i} − a_r^{N_i})/a_r^{N_i},
   P_I = (k_x/N²) min(0, min(0, f_IR)^N − c^N)^N, zero inside radius a, constant
   P_I^out = (k_x/N²) c^{N²} outside a_r; the gradient uses ∂f_IR (erratum 6: (30) writes ∂f_I);
-* combination (22), normalised reading: P_x = α_x [P_E Π_i g_i + Σ_i (P_I^out − P_I)] with the
-  gates g_i = P_I/P_I^out ∈ [0, 1]. Outside every internal region P_x = α_x P_E; inside one the
-  tracking pull is off and P_x is constant; the transition repels from x_r. As printed, (22)
-  multiplies P_E by the raw P_Ii (from i = 0) and adds a constant that does not match P_I^out;
-  ``printed`` keeps the raw product.
+* combination (22), normalised reading: P_x = α_x [P_E Π_i g_i + (k_p/N) Σ_i k_xi (1 − g_i)]
+  with the gates g_i = P_I/P_I^out ∈ [0, 1]. Outside every internal region P_x = α_x P_E; inside
+  one the tracking pull is off and P_x is the constant α_x (k_p/N) k_xi, at least the largest
+  value P_E takes (k_p/N, k_xi ≥ 1), so the transition always repels from x_r, the harder the
+  larger k_xi. As printed, (22) multiplies P_E by the raw P_Ii (from i = 0) and adds the
+  constant (k_x/N) Σ c^N, which does not match P_I^out: with a large tracking error P_E exceeds
+  it and the internal region becomes a potential well that captures the arm (seen on the
+  exoskeleton folded at q2 ≈ 2.9 rad). ``printed`` keeps the printed form.
 """
 
 from __future__ import annotations
@@ -281,20 +284,28 @@ def task_pull(
     if printed:
         gates = values
         dgates = grads
+        # −Σ_i P_Ii (+ the printed constant): its gradient −Σ_i ∂P_Ii.
+        levels = [1.0] * k
     else:
         gates = [v / o for v, o in zip(values, outs)]
         dgates = [g / o for g, o in zip(grads, outs)]
+        # (k_p/N) Σ_i k_xi (1 − g_i): its gradient −(k_p/N) Σ_i k_xi ∂g_i.
+        levels = [k_p / N * kx for kx in k_x]
     prod = math.prod(gates)
     pull = dpe * prod
     potential = pe * prod
     for i in range(k):
-        if not dgates[i].any() and not grads[i].any():
-            potential += (outs[i] if not printed else 0.0) - values[i]
+        if printed:
+            potential -= values[i]
+            repel = grads[i]
+        else:
+            potential += levels[i] * (1.0 - gates[i])
+            repel = dgates[i] * levels[i]
+        if not dgates[i].any():
             continue
         others = math.prod(gates[:i] + gates[i + 1:])
-        # P_E Σ_i ∂g_i Π_{j≠i} g_j − Σ_i ∂P_Ii: both act on the translation rows only.
-        pull[position_rows] += pe * others * dgates[i] - grads[i]
-        potential += (outs[i] if not printed else 0.0) - values[i]
+        # P_E Σ_i ∂g_i Π_{j≠i} g_j minus the repulsion: both act on the translation rows only.
+        pull[position_rows] += pe * others * dgates[i] - repel
     if printed:
         potential += sum(kx / N * r.c**N for r, kx in zip(regions, k_x))
     return TaskPull(pull=alpha_x * pull, potential=alpha_x * potential, f_e=f_e,

@@ -1,0 +1,195 @@
+"""``elregion bench``: what one control step costs, next to what Pinocchio alone costs.
+
+For each case (the exoskeleton's ``default`` preset, UR5 ``elbow_pose``, Panda ``reach``) and
+controller (afrbc, region, dls), in one process:
+
+* ``step_us`` — median time of one control step (``Controller.compute``) over the states of a
+  closed-loop run, after a warm-up; ``step_us_p10``/``p90`` give the spread;
+* ``pinocchio_us`` — median time of the Pinocchio calls such a step needs, done alone: the
+  frame Jacobian and its time derivative (``computeJointJacobiansTimeVariation``,
+  ``updateFramePlacement``, ``getFrameJacobian``, ``getFrameJacobianTimeVariation``) and the
+  terms M, C, G (``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``);
+* ``ratio`` = step_us / pinocchio_us: how much Python adds on top;
+* ``realtime_factor`` — simulated seconds per wall second of a closed-loop run with full
+  logging (default 20 s).
+
+Timings are wall-clock medians on whatever else the machine is doing; run it on a quiet
+machine and compare medians, not single calls.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from elregion.config import load_scenario
+from elregion.resources import bundled_configs
+from elregion.sim import build, simulate
+from elregion.trajectories import sample_reference
+
+__all__ = ["CASES", "add_parser", "bench_case", "cmd_bench"]
+
+CASES = (("exo2dof", "exo2dof", "default"), ("ur5", "ur5", "elbow_pose"),
+         ("panda", "panda", "reach"))
+CONTROLLERS = ("afrbc", "region", "dls")
+
+
+def _percentile(values: list[float], p: float) -> float:
+    return float(np.percentile(np.asarray(values), p))
+
+
+def _time_calls(fn, args_list, warmup: int = 200) -> list[float]:
+    """Time fn(*args) once per args tuple [µs], after ``warmup`` untimed calls."""
+    for a in args_list[:warmup]:
+        fn(*a)
+    clock = time.perf_counter_ns
+    out = []
+    for a in args_list:
+        t0 = clock()
+        fn(*a)
+        out.append((clock() - t0) * 1e-3)
+    return out
+
+
+def bench_case(config: str, preset: str, controller: str, *, steps: int = 3000,
+               duration: float = 20.0) -> dict:
+    """Measure one case (see the module docstring); returns its row of the JSON."""
+    base, _ = load_scenario(bundled_configs()[config], preset)
+    # States of a short closed-loop run: what the step sees in use.
+    short = dataclasses.replace(base, controller=controller,
+                                duration=max(steps * base.dt, 10 * base.dt))
+    setup = build(short, preset)
+    run = simulate(setup)
+    k = min(steps, len(run.t))
+    ref = sample_reference(setup.robot, setup.trajectory, run.t[:k])
+    refs = [ref.at(i) for i in range(k)]
+    ctrl = setup.controller
+    ctrl.reset()
+    args = [(float(run.t[i]), run.q[i].copy(), run.dq[i].copy(), refs[i]) for i in range(k)]
+    step = _time_calls(ctrl.compute, args)
+
+    model, data, fid = setup.model.model, setup.model.data, setup.model.frame_id
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+    def pinocchio_calls(q: np.ndarray, dq: np.ndarray) -> None:
+        pin.computeJointJacobiansTimeVariation(model, data, q, dq)
+        pin.updateFramePlacement(model, data, fid)
+        pin.getFrameJacobian(model, data, fid, lwa)
+        pin.getFrameJacobianTimeVariation(model, data, fid, lwa)
+        pin.crba(model, data, q)
+        pin.computeCoriolisMatrix(model, data, q, dq)
+        pin.computeGeneralizedGravity(model, data, q)
+
+    pino = _time_calls(pinocchio_calls, [(a[1], a[2]) for a in args])
+
+    full = dataclasses.replace(base, controller=controller, duration=duration)
+    full_setup = build(full, preset)
+    start = time.perf_counter()
+    result = simulate(full_setup)
+    wall = time.perf_counter() - start
+    step_us = statistics.median(step)
+    pin_us = statistics.median(pino)
+    return {
+        "robot": setup.robot.name,
+        "n": setup.robot.n,
+        "controller": controller,
+        "preset": preset,
+        "step_us": round(step_us, 2),
+        "step_us_p10": round(_percentile(step, 10), 2),
+        "step_us_p90": round(_percentile(step, 90), 2),
+        "pinocchio_us": round(pin_us, 2),
+        "pinocchio_us_p10": round(_percentile(pino, 10), 2),
+        "pinocchio_us_p90": round(_percentile(pino, 90), 2),
+        "ratio": round(step_us / pin_us, 2),
+        "realtime_factor": round(float(result.t[-1]) / wall, 2),
+        "run_wall_s": round(wall, 2),
+        "samples": k,
+    }
+
+
+def machine() -> dict:
+    """What the numbers were measured on."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
+            "numpy": np.__version__, "pinocchio": pin.__version__}
+
+
+def _table(rows: list[dict]) -> str:
+    head = ("robot", "n", "controller", "step µs (p10–p90)", "pinocchio µs", "ratio", "RTF")
+    lines = [head]
+    for r in rows:
+        lines.append((r["robot"], str(r["n"]), r["controller"],
+                      f"{r['step_us']:.1f} ({r['step_us_p10']:.1f}–{r['step_us_p90']:.1f})",
+                      f"{r['pinocchio_us']:.1f}", f"{r['ratio']:.1f}",
+                      f"{r['realtime_factor']:.1f}"))
+    widths = [max(len(x[i]) for x in lines) for i in range(len(head))]
+    out = ["  ".join(c.ljust(w) for c, w in zip(line, widths)) for line in lines]
+    out.insert(1, "  ".join("-" * w for w in widths))
+    return "\n".join(out)
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """The ``bench`` sub-command."""
+    p = subparsers.add_parser("bench", help="time the control step and closed-loop runs")
+    p.add_argument("--json", metavar="FILE|-", help="write the results as JSON ('-': stdout)")
+    p.add_argument("--robots", default=",".join(c[0] for c in CASES), metavar="a,b",
+                   help="cases to run (default: exo2dof,ur5,panda)")
+    p.add_argument("--controllers", default=",".join(CONTROLLERS), metavar="a,b",
+                   help="controllers to time (default: afrbc,region,dls)")
+    p.add_argument("--steps", type=int, default=3000, help="timed control steps per case")
+    p.add_argument("--duration", type=float, default=20.0,
+                   help="length of the closed-loop run for the realtime factor [s]")
+    p.set_defaults(func=cmd_bench)
+    return p
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    """Run the benchmark; print a table; write JSON if asked."""
+    from elregion.controllers import CONTROLLERS as ALL
+    from elregion.exceptions import InvalidParameter
+    from elregion.io import check_output_path, write_json
+
+    check_output_path(args.json, what="--json")
+    names = {c[0]: c for c in CASES}
+    robots = [r for r in args.robots.split(",") if r]
+    bad = [r for r in robots if r not in names]
+    if bad or not robots:
+        raise InvalidParameter("--robots", args.robots, f"a list of {', '.join(names)}")
+    ctrls = [c for c in args.controllers.split(",") if c]
+    if not ctrls or any(c not in ALL for c in ctrls):
+        raise InvalidParameter("--controllers", args.controllers, f"a list of {', '.join(ALL)}")
+    if args.steps < 10 or not (args.duration > 0):
+        raise InvalidParameter("--steps/--duration", (args.steps, args.duration),
+                               "at least 10 steps and a positive duration")
+    rows = []
+    for robot in robots:
+        _, config, preset = names[robot]
+        for c in ctrls:
+            if args.json != "-":
+                print(f"bench: {robot} {c} ...", file=sys.stderr, flush=True)
+            rows.append(bench_case(config, preset, c, steps=args.steps,
+                                   duration=args.duration))
+    data = {"machine": machine(), "cases": rows}
+    if args.json:
+        write_json(args.json, data)
+    if args.json != "-":
+        print(f"{data['machine']['cpu']}, {data['machine']['cores']} cores, Python "
+              f"{data['machine']['python']}, Pinocchio {data['machine']['pinocchio']}")
+        print(_table(rows))
+    return 0
