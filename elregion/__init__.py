@@ -18,7 +18,10 @@ from elregion.exceptions import (
     UnknownRobot,
     URDFNotFound,
 )
+from elregion.config import Scenario, apply_overrides, load_scenario
 from elregion.robot import Robot, TaskSpace, Terms
+from elregion.sim import SimulationResult, build, load_result, save_result, simulate
+from elregion.singularity import SingularityReport, find_singular_sets, make_regions
 
 __version__ = "0.1.0"
 
@@ -33,9 +36,20 @@ __all__ = [
     "NoActuatedJoints",
     "Robot",
     "RobotLoadError",
+    "Scenario",
+    "SimulationResult",
+    "SingularityReport",
     "TaskSpace",
     "Terms",
     "URDFNotFound",
     "UnknownRobot",
     "__version__",
+    "apply_overrides",
+    "build",
+    "find_singular_sets",
+    "load_result",
+    "load_scenario",
+    "make_regions",
+    "save_result",
+    "simulate",
 ]

@@ -67,7 +67,8 @@ def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message) -> None:
     files = {
         "tmp": str(tmp_path),
         "bad_xml": "<robot name='x'><link name='a'></robot>",
-        "floating": planar_urdf([0.3, 0.2]).replace('"j1" type="revolute"', '"j1" type="floating"'),
+        "floating": planar_urdf([0.3, 0.2]).replace('"j1" type="revolute"',
+                                                    '"j1" type="floating"'),
         "fixed": planar_urdf([0.3, 0.2]).replace('type="revolute"', 'type="fixed"'),
         "malformed": "robot: exo2dof\nregions: {b_external: [0.2\n",
         "unknown_key": "robot: exo2dof\ngamma: 3\n",
@@ -84,7 +85,8 @@ def test_bad_input_one_line_exit_2_no_file(tmp_path, args, message) -> None:
     for a in args:
         if a.startswith("{") and a.endswith("}") and a[1:-1] in files and a[1:-1] != "tmp":
             key = a[1:-1]
-            path = inputs / (key + (".urdf" if key in ("bad_xml", "floating", "fixed") else ".yaml"))
+            suffix = ".urdf" if key in ("bad_xml", "floating", "fixed") else ".yaml"
+            path = inputs / (key + suffix)
             path.write_text(files[key])
             resolved.append(str(path))
         else:
@@ -226,7 +228,6 @@ def test_region_functions_are_finite_and_their_gradients_match(exo_regions, q1, 
 @given(st.lists(st.floats(-math.pi, math.pi), min_size=6, max_size=6))
 @settings(max_examples=40, deadline=None)
 def test_ur5_region_distances_are_finite_for_any_q(q) -> None:
-    robot = _ur5()
     for region in _ur5_regions():
         rho, g = region.distance(np.array(q))
         assert np.isfinite(rho) and rho >= 0 and np.all(np.isfinite(g))

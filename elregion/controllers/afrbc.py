@@ -246,11 +246,13 @@ class AFRBC(Controller):
                     g = math.copysign(rp.push_max, g)
                 push[j] += g
             else:
-                rho, grad = region.distance(q)
+                # The measure's value first: its gradient (kinematic Hessian) only when inside.
+                rho = region.rho(q)
                 rhos.append(rho)
                 if rho >= 1.0:
                     coeffs.append(1.0)
                     continue
+                rho, grad = region.distance(q)
                 coef = self._smooth("region", i, float(tuner(q, dq, rho, -b * float(grad @ dq))),
                                     t)
                 factor, pot = region_push_factor(rho, region.scale, coef, rp.alpha_s, rp.N)

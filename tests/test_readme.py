@@ -1,0 +1,38 @@
+"""The README's promises: its library example runs exactly as printed."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _block(marker: str) -> str:
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    match = re.search(re.escape(marker) + r"\s*```(?:python)?\n(.*?)```", text, re.S)
+    assert match, f"no code block after {marker} in README.md"
+    return match.group(1)
+
+
+def test_library_example_runs_as_printed() -> None:
+    code = _block("<!-- api-example -->")
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                          timeout=600, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert "q2 = 0" in proc.stdout and "q2 = π" in proc.stdout
+    rmse = float(re.search(r"task RMSE ([0-9.]+) mm, diverged: False", proc.stdout).group(1))
+    assert rmse < 5.0
+    assert "first torque:" in proc.stdout
+
+
+def test_setup_commands_are_what_ci_runs() -> None:
+    block = _block("<!-- ci:begin -->")
+    lines = [ln for ln in block.splitlines() if ln.strip()]
+    assert lines == ['pip install . && elregion simulate',
+                     'pip install ".[test]" && python -m pytest']
+    assert "<!-- ci:begin -->" in (ROOT / ".ci" / "run").read_text()
