@@ -5,6 +5,7 @@ An implementation of the adaptive fuzzy-region-based controller (AFRBC) of Yang 
 Configurations", generalised to n-DoF robots described by URDF, on Pinocchio.
 """
 
+from elregion.config import Scenario, apply_overrides, load_scenario
 from elregion.exceptions import (
     ConfigError,
     ElregionError,
@@ -18,7 +19,6 @@ from elregion.exceptions import (
     UnknownRobot,
     URDFNotFound,
 )
-from elregion.config import Scenario, apply_overrides, load_scenario
 from elregion.robot import Robot, TaskSpace, Terms
 from elregion.sim import SimulationResult, build, load_result, save_result, simulate
 from elregion.singularity import SingularityReport, find_singular_sets, make_regions
