@@ -30,6 +30,8 @@ afrbc:
   alpha1: resolved
   posture_gain: 2.0
 presets:
+  default:
+    extends: reach
   reach:
     trajectory:
       kind: sinusoid

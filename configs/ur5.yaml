@@ -1,6 +1,6 @@
 # UR5 (example-robot-data, 6 DoF) driven towards its singular sets.
 #
-#   elregion simulate --config configs/ur5.yaml                  # elbow, position task
+#   elregion simulate --config configs/ur5.yaml                  # default = elbow, position task
 #   elregion simulate --config configs/ur5.yaml --preset elbow_pose
 #   elregion simulate --config configs/ur5.yaml --preset wrist   # the wrist through q5 = 0
 #   elregion compare  --config configs/ur5.yaml --controllers afrbc,dls,pinv
@@ -35,6 +35,8 @@ afrbc:
   inputs: q
 
 presets:
+  default:
+    extends: elbow
   # The elbow stretches towards the outer workspace boundary (down to elbow_joint = 0.1 rad)
   # and back. For the position of tool0 the stretched elbow is singular only with the wrist
   # stretched too: the wrist holds the external set's wrist_1 = -2.276, wrist_2 = -1.368.

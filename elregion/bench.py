@@ -11,7 +11,8 @@ controller (afrbc, region, dls), in one process:
   terms M, C, G (``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``);
 * ``ratio`` = step_us / pinocchio_us: how much Python adds on top;
 * ``realtime_factor`` — simulated seconds per wall second of a closed-loop run with full
-  logging (default 20 s).
+  logging (default 20 s);
+* ``fuzzy`` — the time of one scalar evaluation of each fuzzy system.
 
 Timings are wall-clock medians on whatever else the machine is doing; run it on a quiet
 machine and compare medians, not single calls.
@@ -115,6 +116,41 @@ def bench_case(config: str, preset: str, controller: str, *, steps: int = 3000,
     }
 
 
+def bench_fuzzy(repeats: int = 20000) -> list[dict]:
+    """Time one scalar evaluation of each fuzzy system [µs] (medians of batches)."""
+    from elregion.fuzzy import (
+        FuzzyBasis,
+        JointGaussianBasis,
+        RegionTuner,
+        kp_system,
+        table_i_system,
+        table_ii_system,
+    )
+
+    tuner = RegionTuner("external")
+    basis = FuzzyBasis([(-1.0, 1.0, 6), (-1.0, 1.0, 6)])
+    joint_basis = JointGaussianBasis(np.array([[-1.0, 1.0], [-1.0, 1.0]]), 6)
+    x2 = np.array([0.3, -0.2])
+    cases = {
+        "table_i_system(q2, dq2)": lambda: table_i_system(0.4, -0.3),
+        "table_ii_system(q2, dq2)": lambda: table_ii_system(2.9, 0.2),
+        "kp_system(e, de)": lambda: kp_system(0.004, -0.001),
+        "RegionTuner(rho, approach)": lambda: tuner(0.4, 0.3),
+        "FuzzyBasis, 36 rules": lambda: basis(x2),
+        "JointGaussianBasis, 2 joints x 6 sets": lambda: joint_basis(x2),
+    }
+    rows = []
+    for name, fn in cases.items():
+        batches = []
+        for _ in range(7):
+            t0 = time.perf_counter()
+            for _ in range(repeats // 7):
+                fn()
+            batches.append((time.perf_counter() - t0) / (repeats // 7) * 1e6)
+        rows.append({"system": name, "us": round(statistics.median(batches), 2)})
+    return rows
+
+
 def machine() -> dict:
     """What the numbers were measured on."""
     cpu = platform.processor() or platform.machine()
@@ -185,11 +221,13 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 print(f"bench: {robot} {c} ...", file=sys.stderr, flush=True)
             rows.append(bench_case(config, preset, c, steps=args.steps,
                                    duration=args.duration))
-    data = {"machine": machine(), "cases": rows}
+    data = {"machine": machine(), "cases": rows, "fuzzy": bench_fuzzy()}
     if args.json:
         write_json(args.json, data)
     if args.json != "-":
         print(f"{data['machine']['cpu']}, {data['machine']['cores']} cores, Python "
               f"{data['machine']['python']}, Pinocchio {data['machine']['pinocchio']}")
         print(_table(rows))
+        print("one fuzzy evaluation: " + ", ".join(f"{r['system']} {r['us']:.1f} µs"
+                                                  for r in data["fuzzy"]))
     return 0

@@ -28,6 +28,7 @@ from elregion.resources import bundled_configs
 
 __all__ = [
     "AFRBCParams",
+    "per_joint",
     "DLSParams",
     "PlantParams",
     "RegionParams",
@@ -284,6 +285,24 @@ ALIASES = {
     "gamma": "afrbc.gamma",
     "Lambda": "afrbc.Lambda",
 }
+
+
+def per_joint(value: Any, n: int, name: str) -> Any:
+    """One value, or one per joint, as an array of shape (n,).
+
+    Raises:
+        InvalidParameter: ``value`` has neither one nor n entries.
+    """
+    import numpy as np
+
+    from elregion.exceptions import InvalidParameter
+
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.size == 1:
+        arr = np.full(n, float(arr[0]))
+    if arr.shape != (n,):
+        raise InvalidParameter(name, arr.tolist(), f"one value or {n} values (one per joint)")
+    return arr
 
 
 # ----------------------------------------------------------------------------- validation

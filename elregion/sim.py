@@ -21,7 +21,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from elregion.config import RegionParams, Scenario, TaskSpaceParams, scenario_to_dict
+from elregion.config import (
+    RegionParams,
+    Scenario,
+    TaskSpaceParams,
+    per_joint,
+    scenario_to_dict,
+)
 from elregion.controllers import make_controller
 from elregion.controllers.base import Controller
 from elregion.exceptions import InvalidParameter
@@ -218,7 +224,7 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
         np.asarray(scenario.dq0, dtype=float))
     if dq0.shape != (robot.n,):
         raise InvalidParameter("dq0", dq0.tolist(), f"{robot.n} values [rad/s]")
-    limit = robot.effort if scenario.plant.torque_limit is None else _per_joint(
+    limit = robot.effort if scenario.plant.torque_limit is None else per_joint(
         scenario.plant.torque_limit, robot.n, "plant.torque_limit")
     model = robot.with_mass_scale(1.0 + scenario.mass_error) if scenario.mass_error else robot
     if model is robot:
@@ -263,15 +269,6 @@ def nonsingular_center(robot: Robot, regions: list, clearance: float = 1.5) -> n
     return best
 
 
-def _per_joint(value, n: int, name: str) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.size == 1:
-        arr = np.full(n, float(arr[0]))
-    if arr.shape != (n,):
-        raise InvalidParameter(name, arr.tolist(), f"one value or {n} values (one per joint)")
-    return arr
-
-
 def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
              ) -> SimulationResult:
     """Run the closed loop of ``setup``.
@@ -290,9 +287,9 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     t = np.arange(steps + 1) * dt
     ref: ReferenceSamples = sample_reference(robot, setup.trajectory, t)
     plant = sc.plant
-    viscous = _per_joint(plant.viscous, n, "plant.viscous")
-    coulomb = _per_joint(plant.coulomb, n, "plant.coulomb")
-    tau_ext = _per_joint(plant.tau_ext, n, "plant.tau_ext")
+    viscous = per_joint(plant.viscous, n, "plant.viscous")
+    coulomb = per_joint(plant.coulomb, n, "plant.coulomb")
+    tau_ext = per_joint(plant.tau_ext, n, "plant.tau_ext")
     window = plant.tau_ext_window
     v_c = plant.coulomb_speed
     limit = setup.torque_limit

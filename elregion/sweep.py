@@ -1093,16 +1093,6 @@ example:
 """
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {value}")
-    return value
-
-
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -1129,6 +1119,8 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     Returns:
         The sub-command's parser, with ``func=cmd_sweep``.
     """
+    from elregion.cli import _positive_int  # the CLI's own check, no cycle at import
+
     p = subparsers.add_parser(
         "sweep", help="run a grid of settings x seeded samples on a Dask cluster",
         description="Run a grid over config parameters times seeded random samples, one Dask "

@@ -110,3 +110,22 @@ def test_output_in_missing_folder(tmp_path) -> None:
 def test_bad_choice() -> None:
     assert_bad_input(run("fuzzy-surface", "--system", "table_iii", "--out", "x.png"),
                      "invalid choice")
+
+
+# ----------------------------------------------------------------------------- bench
+def test_bench_json_schema(tmp_path) -> None:
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--robots", "exo2dof", "--controllers", "dls,afrbc", "--steps", "50",
+                 "--duration", "0.2", "--json", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert [c["controller"] for c in data["cases"]] == ["dls", "afrbc"]
+    for case in data["cases"]:
+        assert set(case) >= {"robot", "controller", "step_us", "pinocchio_us", "ratio",
+                             "realtime_factor"}
+        assert case["step_us"] > 0 and case["pinocchio_us"] > 0
+        assert case["ratio"] == pytest.approx(case["step_us"] / case["pinocchio_us"], rel=0.02)
+    assert {f["system"] for f in data["fuzzy"]} >= {"table_i_system(q2, dq2)"}
+
+
+def test_bench_bad_robot() -> None:
+    assert_bad_input(run("bench", "--robots", "kuka"), "--robots")

@@ -40,7 +40,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from elregion.config import AFRBCParams, RegionParams, TaskSpaceParams
+from elregion.config import AFRBCParams, RegionParams, TaskSpaceParams, per_joint
 from elregion.controllers.base import Controller, Output
 from elregion.fuzzy import (
     FuzzyBasis,
@@ -57,17 +57,6 @@ from elregion.singularity import JointRegion, wrap_angle
 from elregion.trajectories import Reference
 
 __all__ = ["AFRBC"]
-
-
-def _vector(value: float | Sequence[float], n: int, name: str) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.size == 1:
-        arr = np.full(n, float(arr[0]))
-    if arr.shape != (n,):
-        from elregion.exceptions import InvalidParameter
-
-        raise InvalidParameter(name, arr.tolist(), f"one value or {n} values (one per joint)")
-    return arr
 
 
 class AFRBC(Controller):
@@ -114,14 +103,14 @@ class AFRBC(Controller):
         if self.K2_matrix:
             self.K2 = params.K2_bandwidth * np.diag(model.mass_matrix(model.q_home)).copy()
         else:
-            self.K2 = _vector(params.K2, n, "afrbc.K2")
+            self.K2 = per_joint(params.K2, n, "afrbc.K2")
         if params.Lambda is None:
             # With K2(q) = κ M̂(q) the switching term is off unless asked for; with a diagonal K2,
             # Λ sat(z2/φ) adds at most half of K2 inside the boundary layer.
             self.Lambda = np.zeros(n) if self.K2_matrix else 0.5 * self.K2 * max(
                 params.boundary_layer, 1e-3)
         else:
-            self.Lambda = _vector(params.Lambda, n, "afrbc.Lambda")
+            self.Lambda = per_joint(params.Lambda, n, "afrbc.Lambda")
         self.redundant = n > model.task.dim
         self._pos_rows = model.task.position_rows
         mp = int(self._pos_rows.sum())
