@@ -61,6 +61,16 @@ def planar_urdf(
     return "\n".join(parts)
 
 
+def fd_gradient(fun, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    """Central finite-difference gradient of a scalar function of q."""
+    g = np.zeros_like(q)
+    for k in range(len(q)):
+        e = np.zeros_like(q)
+        e[k] = h
+        g[k] = (fun(q + e) - fun(q - e)) / (2 * h)
+    return g
+
+
 @pytest.fixture(scope="session")
 def exo() -> Robot:
     return Robot.from_urdf(EXO_URDF)

@@ -15,17 +15,7 @@ from elregion.potentials import (
     task_pull,
     tracking_potential,
 )
-
-H = 1e-6
-
-
-def fd(fun, x: np.ndarray, h: float = H) -> np.ndarray:
-    g = np.zeros_like(x)
-    for k in range(len(x)):
-        e = np.zeros_like(x)
-        e[k] = h
-        g[k] = (fun(x + e) - fun(x - e)) / (2 * h)
-    return g
+from tests.conftest import fd_gradient as fd
 
 
 # ----------------------------------------------------------------------------- joint space

@@ -15,19 +15,9 @@ from elregion.singularity import (
     make_regions,
     wrap_angle,
 )
-from tests.conftest import planar_urdf
+from tests.conftest import fd_gradient, planar_urdf
 
 L1, L2 = 0.27, 0.34
-H = 1e-6
-
-
-def fd_gradient(fun, q: np.ndarray, h: float = H) -> np.ndarray:
-    g = np.zeros_like(q)
-    for k in range(len(q)):
-        e = np.zeros_like(q)
-        e[k] = h
-        g[k] = (fun(q + e) - fun(q - e)) / (2 * h)
-    return g
 
 
 # ----------------------------------------------------------------------------- measure
