@@ -336,12 +336,12 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         out = controller.compute(tk, qm, vm, ref.at(k))
         tau = np.maximum(np.minimum(out.tau, limit), neg_limit)
         # Log the plant's own state (what really happened), with what the controller decided.
-        p_k, R_k = robot.frame_pose(q)
-        log_q[k], log_dq[k], log_p[k] = q, v, p_k
-        log_x[k] = robot._coordinates(p_k, R_k)
+        # One kinematics pass gives the pose, the task coordinates and J for s(q).
+        kin = robot.update(q, v, dynamics=False, jacobian_dot=False)
+        log_q[k], log_dq[k], log_p[k], log_x[k] = q, v, kin.p, kin.x
         log_tau[k], log_cmd[k] = tau, out.tau_raw
         log_g[k] = robot.gravity(q)
-        log_s[k] = measure.value(q)
+        log_s[k] = measure.of_jacobian(kin.J)
         for i, region in enumerate(regions):
             log_rho[k, i] = region.rho(q)
         lg = out.log or {}
