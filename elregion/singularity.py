@@ -82,7 +82,7 @@ class SingularityMeasure:
         return self.of_jacobian(self.robot.jacobian(q))
 
     def of_jacobian(self, J: np.ndarray) -> float:
-        """s of a task Jacobian already computed, shape (m, n)."""
+        """S of a task Jacobian already computed, shape (m, n)."""
         if J.shape[0] == 2:  # closed forms for planar tasks (logged at every sample)
             if self.kind == "abs_det" and J.shape[1] == 2:
                 return abs(float(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]))
