@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from elregion.exceptions import InvalidParameter
@@ -30,8 +30,7 @@ def _exo_push(q: np.ndarray, b: float = 0.3, coef: float = 3.0, push_max: float 
 @given(st.floats(0.01, 0.6), st.floats(-3, 3))
 @settings(max_examples=200, deadline=None)
 def test_joint_push_is_the_gradient_of_the_potential(q2, q1) -> None:
-    if abs(q2 - 0.3) < 1e-4:
-        return  # C^(N-1) at the region's radius: central differences straddle it
+    assume(abs(q2 - 0.3) > 1e-4)  # C^(N-1) at the region's radius: central differences straddle it
     q = np.array([q1, q2])
     out = _exo_push(q)
     np.testing.assert_allclose(out.push, fd(lambda x: _exo_push(x).potential, q), rtol=1e-5,
@@ -96,6 +95,10 @@ def test_order_must_be_even() -> None:
 @settings(max_examples=200, deadline=None)
 def test_tracking_gradient_matches_finite_differences(a, b) -> None:
     dx = np.array([a, b])
+    # P_E is C^(N-1) at the tracking radius (f''s jump there): central differences straddling it
+    # err by O(h), so the check is made away from it; test_tracking_potential_is_c1_at_the_radius
+    # covers the radius itself.
+    assume(abs(np.hypot(a, b) - 0.4) > 1e-4)
     _, grad, _ = tracking_potential(dx, 0.4, 3.0)
     np.testing.assert_allclose(grad, fd(lambda x: tracking_potential(x, 0.4, 3.0)[0], dx),
                                rtol=1e-5, atol=1e-6)
@@ -112,6 +115,17 @@ def test_erratum_1_corrected_pull_acts_inside_not_outside() -> None:
     _, p_in, _ = tracking_potential(inside, 0.2, 2.0, printed=True)
     _, p_out, _ = tracking_potential(outside, 0.2, 2.0, printed=True)
     assert np.all(p_in == 0) and p_out[0] != 0
+
+
+def test_tracking_potential_is_c1_at_the_radius() -> None:
+    # The gradient goes to zero from inside as the error reaches the radius and stays zero outside,
+    # and it shrinks linearly with the gap (C^1, no jump in the pull).
+    direction = np.array([0.6, 0.8])
+    grads = [np.linalg.norm(tracking_potential(direction * 0.4 * (1 - gap), 0.4, 3.0)[1])
+             for gap in (1e-2, 1e-4, 1e-6)]
+    assert grads[0] > grads[1] > grads[2] and grads[2] < 1e-4
+    assert grads[1] / grads[2] == pytest.approx(100, rel=1e-3)
+    assert np.all(tracking_potential(direction * 0.4 * (1 + 1e-9), 0.4, 3.0)[1] == 0)
 
 
 def test_tracking_potential_minimum_at_the_target() -> None:
@@ -131,8 +145,8 @@ def test_internal_potential_gradient_and_levels(a, b) -> None:
     x = np.array([a, b])
     p, g, out = internal_task_potential(x, REGION, 4.0)
     r = float(np.hypot(a, b))
-    if abs(r - REGION.a) < 1e-4 or abs(r - REGION.a_r) < 1e-4:
-        return  # C^(N-1) at the radii: central differences straddling them are not accurate
+    # C^(N-1) at the radii: central differences straddling them are not accurate
+    assume(abs(r - REGION.a) > 1e-4 and abs(r - REGION.a_r) > 1e-4)
     if r <= REGION.a:
         assert p == 0.0 and np.all(g == 0)
     elif r >= REGION.a_r:
@@ -160,8 +174,10 @@ def _pull(x: np.ndarray, x_d: np.ndarray, printed: bool = False):
 def test_task_pull_is_the_gradient_of_p_x(a, b) -> None:
     x, x_d = np.array([a, b]), np.array([0.4, 0.1])
     r = float(np.hypot(a, b))
-    if abs(r - REGION.a) < 1e-4 or abs(r - REGION.a_r) < 1e-4:
-        return  # the potential is C^(N-1) at the region radii; finite differences straddle them
+    # the potential is C^(N-1) at the region radii and at the tracking radius (1.0 about x_d);
+    # finite differences straddling them are not accurate
+    assume(abs(r - REGION.a) > 1e-4 and abs(r - REGION.a_r) > 1e-4)
+    assume(abs(np.hypot(a - x_d[0], b - x_d[1]) - 1.0) > 1e-4)
     out = _pull(x, x_d)
     np.testing.assert_allclose(out.pull, fd(lambda y: _pull(y, x_d).potential, x), rtol=1e-4,
                                atol=1e-6)
