@@ -5,7 +5,8 @@ An implementation of the adaptive fuzzy-region-based controller (AFRBC) of Yang 
 Configurations", generalised to n-DoF robots described by URDF, on Pinocchio.
 """
 
-from elregion.config import Scenario, apply_overrides, load_scenario
+import importlib
+
 from elregion.exceptions import (
     ConfigError,
     ElregionError,
@@ -19,9 +20,39 @@ from elregion.exceptions import (
     UnknownRobot,
     URDFNotFound,
 )
-from elregion.robot import Robot, TaskSpace, Terms
-from elregion.sim import SimulationResult, build, load_result, save_result, simulate
-from elregion.singularity import SingularityReport, find_singular_sets, make_regions
+
+# The rest is imported on first use (PEP 562), so that ``import elregion`` — and the command
+# line's start, which Ctrl-C may interrupt — does not wait for Pinocchio and NumPy.
+_LAZY = {
+    "Scenario": "elregion.config",
+    "apply_overrides": "elregion.config",
+    "load_scenario": "elregion.config",
+    "Robot": "elregion.robot",
+    "TaskSpace": "elregion.robot",
+    "Terms": "elregion.robot",
+    "SimulationResult": "elregion.sim",
+    "build": "elregion.sim",
+    "load_result": "elregion.sim",
+    "save_result": "elregion.sim",
+    "simulate": "elregion.sim",
+    "SingularityReport": "elregion.singularity",
+    "find_singular_sets": "elregion.singularity",
+    "make_regions": "elregion.singularity",
+}
+
+
+def __getattr__(name: str):
+    """Import the public names of the submodules on first access."""
+    if name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'elregion' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)
+
 
 __version__ = "0.1.0"
 

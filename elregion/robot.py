@@ -11,8 +11,10 @@ Everything else in elregion is a function of what this module returns.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import os
+import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -156,11 +158,13 @@ def _read_urdf(path: Path) -> tuple[str, ET.Element]:
             f"it has {len(joints)} joint(s)"
         )
 
+    _check_structure(path, root)
     _validate_with_yourdfpy(path, text)
+
+    changed = _rename_joints_named_like_links(root)
 
     # Pinocchio represents a continuous joint by (cos, sin) with nq = 2 != nv; the controllers work
     # on angles, so a continuous joint becomes a revolute joint with a one-turn range.
-    changed = False
     for joint in actuated:
         if joint.get("type") == "continuous":
             joint.set("type", "revolute")
@@ -173,6 +177,160 @@ def _read_urdf(path: Path) -> tuple[str, ET.Element]:
     if changed:
         text = ET.tostring(root, encoding="unicode")
     return text, root
+
+
+def _build_model(path: Path, text: str) -> pin.Model:
+    """Pinocchio's model of checked URDF text; urdfdom's complaints go into the error."""
+    with _captured_stderr() as parser_messages:
+        try:
+            return pin.buildModelFromXML(text)
+        except (RuntimeError, ValueError) as e:
+            error = e
+    said = " ".join(line for line in parser_messages()[:4] if not line.startswith("at line"))
+    raise MalformedURDF(f"Pinocchio cannot build a model from {path}: {error}"
+                        + (f" (urdfdom: {said})" if said else "")) from error
+
+
+@contextlib.contextmanager
+def _captured_stderr():
+    """Catch what C++ code (urdfdom) prints on file descriptor 2; yields a reader of its lines.
+
+    The command line promises one line on stderr for bad input: the parser's own lines go into
+    the error message instead.
+    """
+    lines: list[str] = []
+    try:
+        saved = os.dup(2)
+    except OSError:  # no usable stderr: nothing to catch
+        yield lambda: lines
+        return
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+        try:
+            yield lambda: lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            text = sink.read().decode("utf-8", "replace")
+            lines.extend(ln.strip() for ln in text.splitlines() if ln.strip())
+
+
+def _numbers(path: Path, elem: ET.Element | None, attr: str, count: int,
+             default: tuple[float, ...], what: str) -> np.ndarray:
+    """``count`` finite numbers from ``elem.get(attr)`` (``default`` if absent)."""
+    raw = None if elem is None else elem.get(attr)
+    if raw is None:
+        return np.asarray(default, dtype=float)
+    try:
+        values = np.array([float(v) for v in raw.split()])
+    except ValueError:
+        values = np.zeros(0)
+    if values.shape != (count,) or not np.all(np.isfinite(values)):
+        raise MalformedURDF(f"invalid URDF {path}: {what} {attr}={raw!r}: expected {count} "
+                            "finite number(s)")
+    return values
+
+
+def _check_structure(path: Path, root: ET.Element) -> None:
+    """Refuse, with the element named, what would make a wrong model or an unclear error later.
+
+    Names present and unique; every joint between two existing links, one parent per link and
+    one root (a tree); a finite non-zero axis and lower ≤ upper on each moving joint; finite
+    origins; masses ≥ 0 and positive semi-definite inertias.
+    """
+    if not root.get("name"):
+        raise MalformedURDF(f"invalid URDF {path}: <robot> has no name attribute")
+    links = root.findall("link")
+    names = [link.get("name") for link in links]
+    for tag, items in (("link", names), ("joint", [j.get("name") for j in root.findall("joint")])):
+        if any(not n for n in items):
+            raise MalformedURDF(f"invalid URDF {path}: a <{tag}> has no name attribute")
+        dup = sorted({n for n in items if items.count(n) > 1})
+        if dup:
+            raise MalformedURDF(f"invalid URDF {path}: duplicate {tag} name(s) {dup}")
+    children: dict[str, str] = {}
+    for joint in root.findall("joint"):
+        jname = joint.get("name")
+        ends = {}
+        for end in ("parent", "child"):
+            tag = joint.find(end)
+            ends[end] = None if tag is None else tag.get("link")
+            if ends[end] not in names:
+                raise MalformedURDF(f"invalid URDF {path}: joint {jname!r} has {end} link "
+                                    f"{ends[end]!r}, which is not a <link> of the file")
+        if ends["child"] in children:
+            raise MalformedURDF(f"invalid URDF {path}: link {ends['child']!r} is the child of two "
+                                f"joints ({children[ends['child']]!r}, {jname!r}): not a tree")
+        children[ends["child"]] = jname
+        _numbers(path, joint.find("origin"), "xyz", 3, (0, 0, 0), f"joint {jname!r} origin")
+        _numbers(path, joint.find("origin"), "rpy", 3, (0, 0, 0), f"joint {jname!r} origin")
+        if joint.get("type") not in _ACTUATED_TYPES:
+            continue
+        axis = _numbers(path, joint.find("axis"), "xyz", 3, (1, 0, 0), f"joint {jname!r} axis")
+        if np.linalg.norm(axis) < 1e-9:
+            raise MalformedURDF(f"invalid URDF {path}: joint {jname!r} has a zero axis")
+        limit = joint.find("limit")
+        for attr in ("effort", "velocity"):
+            value = _numbers(path, limit, attr, 1, (0.0,), f"joint {jname!r} limit")
+            if value[0] < 0:
+                raise MalformedURDF(f"invalid URDF {path}: joint {jname!r} has {attr} "
+                                    f"{value[0]:g} < 0")
+        if joint.get("type") != "continuous" and limit is not None:
+            lo = _numbers(path, limit, "lower", 1, (0.0,), f"joint {jname!r} limit")[0]
+            hi = _numbers(path, limit, "upper", 1, (0.0,), f"joint {jname!r} limit")[0]
+            if lo > hi:
+                raise MalformedURDF(f"invalid URDF {path}: joint {jname!r} has limits lower = "
+                                    f"{lo:g} > upper = {hi:g}")
+    roots = [n for n in names if n not in children]
+    if len(roots) != 1:
+        raise MalformedURDF(f"invalid URDF {path}: {len(roots)} root links {roots[:5]}; a serial "
+                            "robot has exactly one (the base)")
+    for link in links:
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        what = f"link {link.get('name')!r} inertial"
+        mass = _numbers(path, inertial.find("mass"), "value", 1, (0.0,), what + " mass")[0]
+        if mass < 0:
+            raise MalformedURDF(f"invalid URDF {path}: {what} has mass {mass:g} < 0 [kg]")
+        tag = inertial.find("inertia")
+        i = {a: _numbers(path, tag, a, 1, (0.0,), what)[0]
+             for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        inertia = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]],
+                            [i["ixz"], i["iyz"], i["izz"]]])
+        lowest = float(np.linalg.eigvalsh(inertia)[0])
+        # Exported URDFs carry rounding (TIAGo's antenna: −3.5e−8 kg·m²): refuse only what
+        # matters, a negative moment or a clearly indefinite inertia.
+        if lowest < -max(1e-2 * float(np.trace(inertia)), 1e-6) or np.any(np.diag(inertia) < 0):
+            raise MalformedURDF(f"invalid URDF {path}: {what} has an inertia that is not positive "
+                                f"semi-definite (smallest eigenvalue {lowest:.3g} [kg·m²])")
+        _numbers(path, inertial.find("origin"), "xyz", 3, (0, 0, 0), what + " origin")
+
+
+def _rename_joints_named_like_links(root: ET.Element) -> bool:
+    """Rename a joint called like a link to ``<name>_joint``; True if any was renamed.
+
+    Some URDFs (SO-100's ``gripper``) name a link and a joint alike. Pinocchio makes a frame of
+    each and then cannot look either up by name ("Several frames match the filter"), e.g. when
+    it locks that joint. The link keeps its name, since task frames are named by links.
+    """
+    links = {link.get("name") for link in root.findall("link")}
+    joints = {joint.get("name") for joint in root.findall("joint")}
+    renamed = {}
+    for joint in root.findall("joint"):
+        name = joint.get("name")
+        if name in links:
+            new = f"{name}_joint"
+            while new in links or new in joints:
+                new += "_"
+            joint.set("name", new)
+            joints.add(new)
+            renamed[name] = new
+    for mimic in root.iter("mimic"):
+        if mimic.get("joint") in renamed:
+            mimic.set("joint", renamed[mimic.get("joint")])
+    return bool(renamed)
 
 
 def _validate_with_yourdfpy(path: Path, text: str) -> None:
@@ -395,10 +553,7 @@ class Robot:
         """
         path = Path(path)
         text, root = _read_urdf(path)
-        try:
-            full = pin.buildModelFromXML(text)
-        except (RuntimeError, ValueError) as e:
-            raise MalformedURDF(f"Pinocchio cannot build a model from {path}: {e}") from e
+        full = _build_model(path, text)
         return cls(
             full_model=full,
             urdf_text=text,
@@ -456,7 +611,7 @@ class Robot:
         if loader.srdf_filename:
             srdf = Path(model_dir) / loader.path / loader.srdf_subpath / loader.srdf_filename
             text, _ = _read_urdf(path)
-            full = pin.buildModelFromXML(text)
+            full = _build_model(path, text)
             try:
                 pin.loadReferenceConfigurations(full, str(srdf), False)
                 refs = full.referenceConfigurations
@@ -505,7 +660,7 @@ class Robot:
         for q in samples:
             pin.computeJointJacobians(self.model, self.data, q)
             pin.updateFramePlacement(self.model, self.data, self.frame_id)
-            jacobians.append(pin.getFrameJacobian(self.model, self.data, self.frame_id, _LWA))
+            jacobians.append(self._frame_jacobian())
             reach = max(
                 reach, float(np.linalg.norm(self.data.oMf[self.frame_id].translation - base))
             )
@@ -540,6 +695,25 @@ class Robot:
             f"Robot({self.name!r}, n={self.n}, joints={self.joint_names}, frame={self.frame!r}, "
             f"task={self.task.kind}({', '.join(self.task.axes)}))"
         )
+
+    def require_task_rank(self) -> None:
+        """Check that the task can be tracked at all: m ≤ n.
+
+        J (m × n) with m > n has rank < m everywhere, so the frame cannot follow the task and
+        every configuration is singular. The model itself is fine; a controller is not.
+
+        Raises:
+            InvalidParameter: The task has more directions than the robot has joints.
+        """
+        if self.task.dim > self.n:
+            raise InvalidParameter(
+                "task",
+                f"{self.task.kind} ({', '.join(self.task.axes)})",
+                f"at most {self.n} task direction(s), one per joint moving frame {self.frame!r} "
+                f"({', '.join(self.joint_names)}); a task-space controller needs n >= m"
+                + (" — use a position task" if self.task.kind == "pose" else "")
+                + " — lock fewer joints or use a robot with more joints",
+            )
 
     @property
     def frames(self) -> list[str]:
@@ -593,12 +767,8 @@ class Robot:
         pin.updateFramePlacement(model, data, fid)
         placement = data.oMf[fid]
         p, R = placement.translation.copy(), placement.rotation.copy()  # views into data
-        J = self._select(pin.getFrameJacobian(model, data, fid, _LWA))
-        dJ = (
-            self._select(pin.getFrameJacobianTimeVariation(model, data, fid, _LWA))
-            if jacobian_dot
-            else None
-        )
+        J = self._select(self._frame_jacobian())
+        dJ = self._select(self._frame_jacobian(time_variation=True)) if jacobian_dot else None
         M = C = G = None
         if dynamics:
             M = pin.crba(model, data, q)  # upper triangle only: mirror it
@@ -606,6 +776,15 @@ class Robot:
             C = pin.computeCoriolisMatrix(model, data, q, dq)
             G = pin.computeGeneralizedGravity(model, data, q).copy()
         return Terms(q, dq, p, R, self._coordinates(p, R), J, dJ, M, C, G)
+
+    def _frame_jacobian(self, time_variation: bool = False) -> np.ndarray:
+        """The world-aligned (6, n) frame Jacobian (or J̇) of the last kinematics pass.
+
+        Pinocchio's binding returns a one-joint model's (6, 1) Jacobian as a (6,) vector.
+        """
+        get = pin.getFrameJacobianTimeVariation if time_variation else pin.getFrameJacobian
+        J6 = get(self.model, self.data, self.frame_id, _LWA)
+        return J6 if J6.ndim == 2 else J6.reshape(6, self.n)
 
     def _select(self, J6: np.ndarray) -> np.ndarray:
         """Task rows of a (6, n) world-aligned frame Jacobian, angular rows scaled by L."""
@@ -649,6 +828,11 @@ class Robot:
             return self._position_selection @ (p - p_d)
         return self._scaled_selection @ np.concatenate([p - p_d, pin.log3(R @ R_d.T)])
 
+    @staticmethod
+    def orientation_error(R: np.ndarray, R_d: np.ndarray) -> float:
+        """Angle [rad] of the rotation from R_d to R: ‖log(R R_dᵀ)‖, in [0, π]."""
+        return float(np.linalg.norm(pin.log3(R @ R_d.T)))
+
     def position_error(self, p: np.ndarray, p_d: np.ndarray) -> np.ndarray:
         """Position part of the task error [m] along the task's translation axes."""
         return (self._position_selection @ (p - p_d))[self.task.position_rows]
@@ -657,9 +841,7 @@ class Robot:
         """Task Jacobian J(q), shape (m, n)."""
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacement(self.model, self.data, self.frame_id)
-        return self._scaled_selection @ pin.getFrameJacobian(
-            self.model, self.data, self.frame_id, _LWA
-        )
+        return self._scaled_selection @ self._frame_jacobian()
 
     def kinematic_hessian(self, q: np.ndarray) -> np.ndarray:
         """∂J/∂q at ``q``: array H of shape (m, n, n) with ``H[:, j, k] = ∂J[:, j]/∂q_k``.
@@ -674,10 +856,10 @@ class Robot:
         model, data, fid = self.model, self.data, self.frame_id
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacement(model, data, fid)
-        J6 = pin.getFrameJacobian(model, data, fid, _LWA)
+        J6 = self._frame_jacobian()
         pin.computeJointKinematicHessians(model, data)
         raw = pin.getFrameKinematicHessian(model, data, fid, _LWA)
-        H6 = raw.ravel("C").reshape(raw.shape, order="F")
+        H6 = raw.ravel("C").reshape((6, self.n, self.n), order="F")
         return self._scaled_selection @ J6, np.einsum("ri,ijk->rjk", self._scaled_selection, H6)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
@@ -704,14 +886,24 @@ class Robot:
 
     # ------------------------------------------------------------------ geometry (viz)
     def visual_model(self) -> pin.GeometryModel:
-        """Visual geometry of the reduced model (meshes resolved through ``package://`` dirs)."""
+        """Visual geometry of the reduced model (meshes resolved through ``package://`` dirs).
+
+        Raises:
+            MalformedURDF: A mesh file cannot be found or read.
+        """
         if self._visual_model is None:
-            geom = pin.buildGeomFromUrdfString(
-                self._full_model,
-                self._urdf_text,
-                pin.GeometryType.VISUAL,
-                package_dirs=self._package_dirs,
-            )
+            try:
+                geom = pin.buildGeomFromUrdfString(
+                    self._full_model,
+                    self._urdf_text,
+                    pin.GeometryType.VISUAL,
+                    package_dirs=self._package_dirs,
+                )
+            except (RuntimeError, ValueError) as e:  # a mesh file that is not there
+                raise MalformedURDF(
+                    f"cannot load the visual geometry of {self.urdf_path}: {e} (looked in "
+                    f"{', '.join(self._package_dirs) or 'no package folders'})"
+                ) from e
             if self._lock_ids:
                 _, geoms = pin.buildReducedModel(
                     self._full_model, [geom], self._lock_ids, self._q_reference_full

@@ -147,6 +147,9 @@ class SingularSet:
         task_region: Compact task-space image of an internal set (None for external sets and for
             sets whose image spreads over the workspace).
         points: Configurations on the set found by the search, shape (k, n).
+        limit_gap: How far the set lies outside the joint limits [rad or m]: 0 if it is
+            reachable; a set up to the search margin outside is still reported, since its region
+            reaches inside the limits (e.g. the Panda's joint 4 = 0, 0.07 rad above its limit).
     """
 
     kind: str
@@ -158,6 +161,7 @@ class SingularSet:
     task_point: np.ndarray
     task_region: TaskRegion | None = None
     points: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
+    limit_gap: float = 0.0
 
     def describe(self) -> str:
         """A short human-readable description, e.g. ``q2 = 0`` or ``coupled(j2, j3, j4)``."""
@@ -210,6 +214,7 @@ class SingularityReport:
                     "values": None if s.values is None else dict(s.values),
                     "q": [float(v) for v in s.q],
                     "task_point": [float(v) for v in s.task_point],
+                    "outside_limits_by": float(s.limit_gap),
                     "task_region": None
                     if s.task_region is None
                     else {
@@ -223,7 +228,7 @@ class SingularityReport:
 
     def table(self) -> str:
         """A readable table: set, kind, joints, values, task-space point."""
-        rows = [("set", "kind", "boundary", "joints", "values", "task point [m]")]
+        rows = [("set", "kind", "boundary", "joints", "values", "task point [m]", "limits")]
         for i, s in enumerate(self.sets, start=1):
             rows.append(
                 (
@@ -233,6 +238,7 @@ class SingularityReport:
                     ", ".join(s.joint_names),
                     s.describe() if s.values is not None else "-",
                     "(" + ", ".join(f"{v:+.3f}" for v in s.task_point) + ")",
+                    "inside" if s.limit_gap == 0 else f"outside by {s.limit_gap:.3g}",
                 )
             )
         widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
@@ -379,6 +385,7 @@ def find_singular_sets(
     Returns:
         The report, external sets first, then internal sets.
     """
+    robot.require_task_rank()
     meas = SingularityMeasure(robot, measure)
     n = robot.n
     samples = samples or max(64, 48 * n)
@@ -545,6 +552,15 @@ def _make_set(
         radius = float(np.max(np.linalg.norm(images - center, axis=1)))
         if radius <= spread * reach:
             region = TaskRegion(center=center, radius=radius)
+    if values is not None:
+        coords = {robot.joint_names.index(k): v for k, v in values.items()}
+    else:
+        coords = dict(enumerate(q_rep))
+    gap = 0.0
+    for j, v in coords.items():
+        # A revolute joint's angle counts modulo 2π: the nearest turn of it to the range.
+        turns = [v + 2 * np.pi * k for k in (-1, 0, 1)] if robot.revolute[j] else [v]
+        gap = max(gap, min(max(robot.lower[j] - c, c - robot.upper[j], 0.0) for c in turns))
     return SingularSet(
         kind=kind,
         boundary=boundary,
@@ -555,6 +571,7 @@ def _make_set(
         task_point=task_point,
         task_region=region,
         points=np.asarray(points),
+        limit_gap=float(gap),
     )
 
 

@@ -7,6 +7,7 @@ import pytest
 
 import elregion
 from elregion import Robot
+from elregion.singularity import find_singular_sets
 from tests.conftest import EXO_URDF, planar_urdf
 
 L1, L2 = 0.27, 0.34
@@ -293,3 +294,74 @@ def test_package_uris_are_resolved(tmp_path) -> None:
     assert visual.ngeoms > 0
     mesh_paths = [g.meshPath for g in visual.geometryObjects]
     assert mesh_paths and all(p.startswith(str(tmp_path)) for p in mesh_paths)
+
+
+# ----------------------------------------------------------------------------- more bad URDFs
+_INERTIA = '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "message"),
+    [
+        ('<mass value="1', '<mass value="nan', "finite number"),
+        ('<mass value="1', '<mass value="-1', "mass -1 < 0"),
+        ('name="j2" type="revolute"', 'name="j1" type="revolute"', "duplicate joint"),
+        ('<child link="l2"/>', '<child link="nowhere"/>', "not a <link>"),
+        ('<robot name="planar">', "<robot>", "no name"),
+        ('ixx="', 'ixx="-', "not positive semi-definite"),
+    ],
+)
+def test_structural_errors_name_the_element(write_urdf, old, new, message) -> None:
+    text = planar_urdf([0.3, 0.2])
+    assert old in text
+    with pytest.raises(elregion.MalformedURDF, match=message):
+        Robot.from_urdf(write_urdf(text.replace(old, new, 1)))
+
+
+def test_zero_axis_and_inverted_limits_are_refused(write_urdf) -> None:
+    with pytest.raises(elregion.MalformedURDF, match="zero axis"):
+        Robot.from_urdf(write_urdf(planar_urdf([0.3, 0.2], axis="0 0 0")))
+    text = planar_urdf([0.3, 0.2]).replace(f'lower="{-np.pi}" upper="{np.pi}"',
+                                           f'lower="{np.pi}" upper="{-np.pi}"', 1)
+    with pytest.raises(elregion.MalformedURDF, match="lower = .* > upper"):
+        Robot.from_urdf(write_urdf(text))
+
+
+def test_parser_messages_go_into_the_error_not_stderr(tmp_path, capfd) -> None:
+    # urdfdom prints its complaints on file descriptor 2 (a limit without effort, as in
+    # example-robot-data's bravo7); they belong in the one-line error.
+    from elregion.robot import _build_model
+
+    text = planar_urdf([0.3, 0.2]).replace(' effort="50"', "", 1)
+    with pytest.raises(elregion.MalformedURDF, match="urdfdom: .*effort"):
+        _build_model(tmp_path / "robot.urdf", text)
+    assert capfd.readouterr().err == ""
+
+
+def test_joint_named_like_a_link_is_renamed(write_urdf) -> None:
+    # SO-100 calls a link and a joint "gripper"; Pinocchio cannot look up either by name.
+    text = planar_urdf([0.3, 0.2]).replace('name="j2"', 'name="l2"')
+    robot = Robot.from_urdf(write_urdf(text))
+    assert robot.joint_names == ["j1", "l2_joint"]
+    assert "l2" in robot.frames
+
+
+def test_one_joint_robots(write_urdf) -> None:
+    slider = (
+        '<robot name="slider"><link name="base"/><link name="cart"><inertial><mass value="1"/>'
+        f'{_INERTIA}</inertial></link><joint name="s" type="prismatic"><parent link="base"/>'
+        '<child link="cart"/><axis xyz="1 0 0"/>'
+        '<limit lower="-0.5" upper="0.5" effort="50" velocity="1"/></joint></robot>'
+    )
+    robot = Robot.from_urdf(write_urdf(slider))
+    assert robot.n == 1 and robot.task.axes == ("x",)
+    terms = robot.update(np.array([0.1]), np.array([0.2]))
+    assert terms.J.shape == (1, 1) and terms.dJ.shape == (1, 1)
+    np.testing.assert_allclose(terms.J, [[1.0]])
+    # A 1R arm cannot follow a planar position: refused with the reason, not a LinAlgError.
+    pendulum = Robot.from_urdf(write_urdf(planar_urdf([0.3]), name="pendulum.urdf"))
+    assert pendulum.task.dim == 2 > pendulum.n
+    with pytest.raises(elregion.InvalidParameter, match="n >= m"):
+        pendulum.require_task_rank()
+    with pytest.raises(elregion.InvalidParameter, match="n >= m"):
+        find_singular_sets(pendulum)

@@ -48,6 +48,7 @@ class Controller(ABC):
     name = "controller"
 
     def __init__(self, model: Robot, torque_limit: np.ndarray | None = None) -> None:
+        model.require_task_rank()
         self.model = model
         limit = model.effort if torque_limit is None else np.asarray(torque_limit, dtype=float)
         if limit.shape != (model.n,) or np.any(~(limit > 0)):
