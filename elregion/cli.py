@@ -177,10 +177,18 @@ def _scenario_from_args(args: argparse.Namespace):
     return scenario, preset
 
 
-def _run_one(scenario, preset: str, quiet: bool, label: str):
+def _status(message: str, quiet: bool) -> None:
+    """One line of what a slow step after the run is doing (on a terminal only)."""
+    if not quiet and sys.stderr.isatty():
+        print(message, file=sys.stderr, flush=True)
+
+
+def _run_one(scenario, preset: str, quiet: bool, label: str, *, meshes: bool = False):
     from elregion.sim import build, simulate
 
     setup = build(scenario, preset)
+    if meshes:  # the HTML needs them: a missing mesh is bad input, found before the run
+        setup.robot.visual_model()
     progress = _Progress(label, not quiet)
     try:
         result = simulate(setup, progress=progress)
@@ -198,7 +206,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     check_output_path(args.plots, what="--plots", directory=True)
     scenario, preset = _scenario_from_args(args)
     setup, result = _run_one(scenario, preset, args.quiet,
-                             f"simulate {scenario.controller}")
+                             f"simulate {scenario.controller}", meshes=bool(args.html))
     metrics = result.metrics()
     report = {
         "robot": result.robot,
@@ -220,10 +228,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.plots:
         from elregion.viz.plots import plot_run
 
+        _status(f"elregion simulate: writing plots to {args.plots}", args.quiet)
         plot_run(result, args.plots)
     if args.html:
         from elregion.viz.export import export_result_html
 
+        _status(f"elregion simulate: writing the animation to {args.html}", args.quiet)
         export_result_html(setup, result, args.html)
     if result.diverged:
         print(f"elregion simulate: the run diverged at t = {result.diverged_at:.4g} s; results "
@@ -243,6 +253,9 @@ def _metrics_text(report: dict) -> str:
         f"{report['duration_s']:.4g} s at {1 / report['dt_s']:.4g} Hz",
         f"  task RMSE after 5 s      {fmt(m['task_rmse_m'], 1e3, ' mm')}",
         f"  task max error after 5 s {fmt(m['task_max_error_m'], 1e3, ' mm')}",
+        *([f"  orientation RMSE / max   {fmt(m['orientation_rmse_rad'], 1, ' rad')} / "
+           f"{fmt(m['orientation_max_error_rad'], 1, ' rad')}"]
+          if m.get("orientation_rmse_rad") is not None else []),
         f"  max |torque| applied     {fmt(m['max_abs_torque_nm'], 1, ' N·m')} "
         f"(commanded {fmt(m['max_abs_commanded_torque_nm'], 1, ' N·m')})",
         f"  effort ∫|τ|² dt          {fmt(m['effort_nm2s'], 1, ' N²m²s')} "
@@ -286,6 +299,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _compare_table(scenario, preset: str, results: list[dict]) -> str:
     cols = [("controller", None), ("RMSE mm", ("task_rmse_m", 1e3)),
             ("max err mm", ("task_max_error_m", 1e3)),
+            *([("rot RMSE rad", ("orientation_rmse_rad", 1))]
+              if any(r["metrics"].get("orientation_rmse_rad") is not None for r in results)
+              else []),
             ("max|τ| N·m", ("max_abs_torque_nm", 1)),
             ("cmd|τ| N·m", ("max_abs_commanded_torque_nm", 1)),
             ("effort", ("effort_nm2s", 1)), ("effort−G", ("effort_minus_gravity_nm2s", 1)),
@@ -400,8 +416,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        parser = build_parser()  # imports NumPy and Pinocchio: Ctrl-C may come here
+        args = parser.parse_args(argv)
+    except KeyboardInterrupt:
+        print("elregion: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
     try:
         return int(args.func(args))
     except ElregionError as e:

@@ -5,6 +5,8 @@ Anyone can recompute them from a saved NPZ.
 * ``task_rmse_m`` — RMS of the position error ‖p − p_d‖ along the task's translation axes over
   t ≥ 5 s (the whole run if it is shorter);
 * ``task_max_error_m`` — the largest such error over the same window;
+* ``orientation_rmse_rad``, ``orientation_max_error_rad`` — the same for the angle of R R_dᵀ
+  of a pose task (null for a position task);
 * ``max_abs_torque_nm`` — the largest applied |τ_j| (saturated at the limits);
   ``max_abs_commanded_torque_nm`` — the same before saturation;
 * ``effort_nm2s`` — ∫‖τ‖² dt; ``effort_minus_gravity_nm2s`` — ∫‖τ − G(q)‖² dt;
@@ -32,7 +34,8 @@ def _finite(v: float) -> float | None:
 
 def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: np.ndarray,
                         tau_cmd: np.ndarray, gravity: np.ndarray, s: np.ndarray, rho: np.ndarray,
-                        position_axes: np.ndarray, diverged: bool) -> dict:
+                        position_axes: np.ndarray, diverged: bool,
+                        orientation_error: np.ndarray | None = None) -> dict:
     """The metrics from the logged arrays (see the module docstring).
 
     Args:
@@ -46,6 +49,7 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
         rho: Normalised region distances, shape (k, r).
         position_axes: Unit rows of the task's translation axes in the world, shape (mp, 3).
         diverged: The run's divergence flag.
+        orientation_error: Angle of R R_dᵀ [rad] of a pose task, shape (k,), or None.
     """
     k = len(t)
     dt = float(t[1] - t[0]) if k > 1 else 0.0
@@ -57,9 +61,15 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
     out_idx = np.flatnonzero(~inside)
     # Rectangle rule over the held samples: each torque acts for one period.
     held = slice(0, max(k - 1, 1))
+    rot_rmse = rot_max = None
+    if orientation_error is not None and len(orientation_error) == k:
+        rot_rmse = _finite(np.sqrt(np.mean(orientation_error[window] ** 2)))
+        rot_max = _finite(np.max(orientation_error[window]))
     return {
         "task_rmse_m": _finite(np.sqrt(np.mean(err[window] ** 2))),
         "task_max_error_m": _finite(np.max(err[window])),
+        "orientation_rmse_rad": rot_rmse,
+        "orientation_max_error_rad": rot_max,
         "max_abs_torque_nm": _finite(np.max(np.abs(tau))),
         "max_abs_commanded_torque_nm": _finite(np.max(np.abs(tau_cmd))),
         "effort_nm2s": _finite(np.sum(tau[held] ** 2) * dt),
@@ -76,5 +86,5 @@ def compute_metrics(result) -> dict:
     return metrics_from_arrays(
         t=result.t, p=result.p, p_d=result.p_d, tau=result.tau, tau_cmd=result.tau_cmd,
         gravity=result.gravity, s=result.s, rho=result.rho, position_axes=result.position_axes,
-        diverged=result.diverged,
+        diverged=result.diverged, orientation_error=result.orientation_error,
     )

@@ -85,6 +85,8 @@ class SimulationResult:
         region_kinds: ``external``/``internal`` of each region; region_names their sets.
         torque_limit: Applied torque limits [N·m], shape (n,).
         position_axes: Unit rows of the task's translation axes in the world, shape (mp, 3).
+        orientation_error: Angle of R R_dᵀ [rad] of a pose task, shape (k,); None for a
+            position task.
         diverged: Whether the run was stopped by a non-finite or runaway state.
         diverged_at: Time of the divergence [s], or None.
         wall_time: Seconds the run took.
@@ -118,6 +120,7 @@ class SimulationResult:
     region_names: tuple[str, ...]
     torque_limit: np.ndarray
     position_axes: np.ndarray
+    orientation_error: np.ndarray | None = None
     diverged: bool = False
     diverged_at: float | None = None
     wall_time: float = 0.0
@@ -309,6 +312,8 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     log_cmd = np.full((steps + 1, n), np.nan)
     log_g = np.full((steps + 1, n), np.nan)
     log_s = np.full(steps + 1, np.nan)
+    pose = robot.task.kind == "pose"
+    log_rot = np.full(steps + 1, np.nan) if pose else None
     log_rho = np.full((steps + 1, nr), np.nan)
     log_coef = np.full((steps + 1, nr), np.nan)
     log_kp = np.full(steps + 1, np.nan)
@@ -342,6 +347,8 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         log_tau[k], log_cmd[k] = tau, out.tau_raw
         log_g[k] = robot.gravity(q)
         log_s[k] = measure.of_jacobian(kin.J)
+        if pose:
+            log_rot[k] = robot.orientation_error(kin.R, ref.R_d[k])
         for i, region in enumerate(regions):
             log_rho[k, i] = region.rho(q)
         lg = out.log or {}
@@ -403,6 +410,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         region_names=tuple(r.describe() for r in regions),
         torque_limit=limit.copy(),
         position_axes=robot.task.selection[robot.task.position_rows, :3].copy(),
+        orientation_error=log_rot[keep] if pose else None,
         diverged=diverged,
         diverged_at=diverged_at,
         wall_time=wall,
@@ -448,6 +456,8 @@ def save_result(result: SimulationResult, path) -> None:
         "diverged_at": result.diverged_at, "wall_time": result.wall_time,
     }
     arrays = {name: getattr(result, name) for name in _ARRAYS}
+    if result.orientation_error is not None:
+        arrays["orientation_error"] = result.orientation_error
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)
 
@@ -467,6 +477,8 @@ def load_result(path) -> SimulationResult:
         with np.load(path, allow_pickle=False) as data:
             meta = json.loads(str(data["meta"]))
             arrays = {name: data[name] for name in _ARRAYS}
+            if "orientation_error" in data:  # pose tasks only
+                arrays["orientation_error"] = data["orientation_error"]
     except FileNotFoundError:
         raise ConfigError(f"run file not found: {path}") from None
     except (KeyError, ValueError, OSError, zipfile.BadZipFile) as e:

@@ -129,3 +129,17 @@ def test_bench_json_schema(tmp_path) -> None:
 
 def test_bench_bad_robot() -> None:
     assert_bad_input(run("bench", "--robots", "kuka"), "--robots")
+
+
+def test_missing_mesh_is_found_before_the_run(tmp_path) -> None:
+    text = planar_urdf([0.3, 0.2]).replace(
+        '<geometry><cylinder radius="0.02" length="0.3"/></geometry>',
+        '<geometry><mesh filename="package://nowhere/arm.stl"/></geometry>', 1)
+    assert "nowhere" in text
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(text)
+    html, js = tmp_path / "a.html", tmp_path / "a.json"
+    proc = run("simulate", "--urdf", str(urdf), "--duration", "0.1", "--html", str(html),
+               "--json", str(js))
+    assert_bad_input(proc, "visual geometry", "package://nowhere/arm.stl")
+    assert not html.exists() and not js.exists()

@@ -64,3 +64,14 @@ def test_a_robot_no_test_names_runs_from_its_urdf_alone(text, write_urdf) -> Non
     r = simulate(build(Scenario(urdf=str(path), duration=2.0)))
     m = r.metrics()
     assert not m["diverged"] and m["task_rmse_m"] < 5e-3
+
+
+def test_pose_runs_report_their_orientation_error() -> None:
+    # The pose task's orientation is measured as the angle of R R_dᵀ, next to the position.
+    _, pose = _run("ur5", "elbow_pose")
+    m = pose.metrics()
+    assert pose.orientation_error is not None and pose.orientation_error.shape == pose.t.shape
+    assert 0 < m["orientation_rmse_rad"] <= m["orientation_max_error_rad"] < 0.05
+    _, position = _run("ur5", "elbow", duration=0.1)
+    assert position.orientation_error is None
+    assert position.metrics()["orientation_rmse_rad"] is None
