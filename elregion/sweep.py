@@ -6,22 +6,29 @@ varying fastest) ``--samples`` times. Each run is one :func:`elregion.sim.build`
 :func:`elregion.sim.simulate` in a Dask task, on a :class:`distributed.LocalCluster` of
 ``--workers`` single-threaded processes or on an existing cluster (``--scheduler``).
 
-What varies between the samples of one setting: with ``--samples 1`` nothing (the scenario as
-it is, its own noise seed and q0). With ``--samples N > 1``, sample ``j`` has its own sensor
-noise seed and starts at ``q0 + u`` with ``u ~ uniform(±q0_spread)`` per joint, clipped to the
-joint limits, where q0 is the setting's q0 (or q_d(0) when the config has none). Both come from
-``numpy.random.SeedSequence(seed, spawn_key=(j,))`` (``SeedSequence(seed).spawn(N)[j]``), keyed
-by the sample index alone: every setting sees the same N noise seeds and start offsets (common
-random numbers), so differences between settings come from the settings, and a run's result
-depends on its definition only, never on the number of workers or the order of completion.
+Seeds: given a sweep seed (``--seed S``, or 0 by default with ``--samples N > 1``), sample ``j``
+of every setting has its own sensor noise seed and starts at ``q0 + u`` with
+``u ~ uniform(±q0_spread)`` per joint, clipped to the joint limits, where q0 is the setting's q0
+(or q_d(0) when the config has none). Both come from
+``numpy.random.SeedSequence(S, spawn_key=(j,))`` (``SeedSequence(S).spawn(N)[j]``), keyed by the
+sample index alone: every setting sees the same N noise seeds and start offsets (common random
+numbers), so differences between settings come from the settings; sample j is the same whatever
+N; and a run's result depends on its definition only, never on the number of workers, the order
+of completion or an interruption (a resumed sweep redraws exactly the same runs). Without
+``--seed``, ``--samples 1`` draws nothing: each setting runs as configured (its own noise seed
+and q0), so a row equals ``elregion simulate`` of that setting.
 
 Rows are written to the CSV (two ``#`` comment lines, then a header) sorted by run, rewritten
 whole and atomically at most every :data:`FLUSH_SECONDS` while the sweep runs and at the end,
 on Ctrl-C or on an error. The first comment line holds a fingerprint of the sweep's definition
-(the resolved scenario, preset, grid, samples, seed, spread); running the same sweep with
-``--out`` on an existing CSV keeps its ``ok`` and ``diverged`` rows and runs only the others
-(``failed`` rows are retried: a validation failure fails again at no cost, a lost worker gets
-another chance). A CSV of a different sweep is refused.
+(the resolved scenario, preset, grid, samples, seed, spread, CSV format); running the same
+sweep with ``--out`` on an existing CSV keeps its ``ok`` and ``diverged`` rows and runs only
+the others (``failed`` rows are retried: a validation failure fails again at no cost, a lost
+worker gets another chance). A CSV of a different sweep is refused.
+
+A ``diverged`` row keeps the metrics up to the divergence, its time in ``diverged_at_s`` (empty
+for the other rows) and an ``error`` such as ``diverged at t = 0.25 s: non-finite torque or
+state``; a ``failed`` row has the exception's message in ``error`` and no metrics.
 
 Read the CSV with ``pandas.read_csv(path, skiprows=2)``; vector cells (``q0_rad``
 and vector parameters) are JSON lists.
@@ -94,7 +101,7 @@ __all__ = [
     "write_sweep_csv",
 ]
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: diverged_at_s column, errors of diverged rows, seeds with --samples 1
 # [s] between rewrites of the CSV while a sweep runs. The whole file is rewritten (temp +
 # rename), so a reader or a crash never sees half a row and the rows stay sorted by run
 # whatever the completion order; at ~300 bytes a row, 10⁴ rows take milliseconds to write,
@@ -107,6 +114,8 @@ FINISHED = ("ok", "diverged")  # rows a resumed sweep keeps
 METRICS = (
     "task_rmse_m",
     "task_max_error_m",
+    "orientation_rmse_rad",
+    "orientation_max_error_rad",
     "max_abs_torque_nm",
     "max_abs_commanded_torque_nm",
     "effort_nm2s",
@@ -118,7 +127,8 @@ METRICS = (
 )
 _HEADER_TAG = "# elregion sweep"
 # Scenario keys a sweep sets itself, per sample.
-_RESERVED = {"seed": "the noise seed is drawn per sample: use --samples N and --seed N"}
+_RESERVED = {"seed": "each run's noise seed is drawn from the sweep seed: use --seed N "
+                     "(and --samples N for several per setting)"}
 
 
 # ----------------------------------------------------------------------------- the grid
@@ -282,7 +292,9 @@ class SweepDefinition:
         preset: Name of the preset it came from.
         grid: The swept parameters, in command-line order.
         samples: Runs per grid point, >= 1.
-        seed: Sweep seed; the per-sample seeds derive from it.
+        seed: Sweep seed, from which each sample's noise seed and start offset are drawn
+            (:func:`sample_draw`); None: run every setting as configured (its own noise seed
+            and q0), allowed with one sample only; with more it is taken as 0.
         q0_spread: Half-width of the uniform start offset per joint [rad] (samples > 1).
     """
 
@@ -290,17 +302,22 @@ class SweepDefinition:
     preset: str
     grid: tuple[GridParam, ...]
     samples: int = 1
-    seed: int = 0
+    seed: int | None = None
     q0_spread: float = DEFAULT_Q0_SPREAD
 
     def __post_init__(self) -> None:
         if not self.grid:
             raise ConfigError("a sweep needs at least one --param NAME=VALUES")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+        if self.seed is not None and (isinstance(self.seed, bool) or
+                                      not isinstance(self.seed, int) or self.seed < 0):
             raise ConfigError(f"seed: expected a whole number >= 0, got {self.seed!r}")
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or \
                 self.samples < 1:
             raise ConfigError(f"samples: expected a whole number >= 1, got {self.samples!r}")
+        if self.seed is None and self.samples > 1:
+            # Several samples must differ: draw them from seed 0. Stored as 0 so that the
+            # sweep with and without an explicit --seed 0 is one sweep (one fingerprint).
+            object.__setattr__(self, "seed", 0)
         if not (math.isfinite(self.q0_spread) and self.q0_spread >= 0):
             raise ConfigError(f"q0 spread: expected a finite number >= 0 [rad], got "
                               f"{self.q0_spread!r}")
@@ -321,9 +338,14 @@ class SweepDefinition:
         """Run index of ``(point, sample)``: the rows' order in the CSV."""
         return point * self.samples + sample
 
+    @property
+    def draws(self) -> bool:
+        """Whether the runs draw their seed and start (a sweep seed), else run as configured."""
+        return self.seed is not None
+
     def run_seed(self, sample: int) -> int:
-        """The noise seed of sample ``sample`` (the scenario's own with one sample)."""
-        if self.samples == 1:
+        """The noise seed of sample ``sample`` (the scenario's own without a sweep seed)."""
+        if self.seed is None:
             return self.scenario.seed
         return sample_draw(self.seed, sample, 0).seed
 
@@ -389,8 +411,8 @@ class RunSpec:
         point, sample: Grid point and sample index.
         scenario: The grid point's scenario as plain data (:func:`scenario_to_dict`).
         preset: Preset name (a label of the result).
-        perturb: Draw the seed and start offset (samples > 1), else run the scenario as is.
-        sweep_seed: The sweep seed.
+        perturb: Draw the seed and start offset (a sweep seed), else run the scenario as is.
+        sweep_seed: The sweep seed (unused without ``perturb``).
         q0_spread: Half-width of the start offset [rad].
     """
 
@@ -410,6 +432,27 @@ def _one_line(e: BaseException) -> str:
     return " ".join(text.split())
 
 
+def _divergence_error(result: Any) -> str:
+    """``diverged at t = 0.059 s: <why>`` of a diverged :class:`~elregion.sim.SimulationResult`.
+
+    The result holds no reason, only the run up to the divergence, so the reason is read from
+    which of the simulator's two checks can have stopped it: a non-finite torque or state at
+    the last logged sample, or else the step after it (a joint speed above
+    :data:`elregion.sim.DIVERGENCE_SPEED` or a non-finite state).
+    """
+    from elregion.sim import DIVERGENCE_SPEED
+
+    at = result.diverged_at
+    when = f"at t = {at:.4g} s" if at is not None else "at an unknown time"
+    last = [np.asarray(a)[-1] for a in (result.tau_cmd, result.q, result.dq) if len(a)]
+    if last and not all(np.all(np.isfinite(a)) for a in last):
+        why = "non-finite torque or state"
+    else:
+        why = (f"a joint speed above {DIVERGENCE_SPEED:g} rad/s or a non-finite state after "
+               "the last logged sample")
+    return f"diverged {when}: {why}"
+
+
 def run_one(spec: RunSpec) -> dict:
     """Run one sweep sample (the body of a Dask task); never raises for a bad run.
 
@@ -419,12 +462,14 @@ def run_one(spec: RunSpec) -> dict:
 
     Returns:
         ``seed``, ``q0_rad`` (list, or None if it failed before), every metric of
-        :data:`METRICS`, ``run_time_s`` (build + simulate [s]), ``status`` and ``error``.
+        :data:`METRICS`, ``diverged_at_s`` (None unless diverged), ``run_time_s`` (build +
+        simulate [s]), ``status`` and ``error`` (empty for ok rows).
     """
     from elregion.sim import build, load_robot, simulate
 
     start = time.perf_counter()
-    row: dict[str, Any] = {"seed": None, "q0_rad": None, **dict.fromkeys(METRICS)}
+    row: dict[str, Any] = {"seed": None, "q0_rad": None, **dict.fromkeys(METRICS),
+                           "diverged_at_s": None}
     try:
         scenario = scenario_from_dict(spec.scenario)
         row["seed"] = scenario.seed
@@ -444,10 +489,13 @@ def run_one(spec: RunSpec) -> dict:
         result = simulate(setup)
         metrics = result.metrics()
         row.update({k: metrics.get(k) for k in METRICS})
-        row["status"] = "diverged" if metrics.get("diverged") else "ok"
-        row["error"] = ""
+        if result.diverged:
+            row["diverged_at_s"] = result.diverged_at
+            row["status"], row["error"] = "diverged", _divergence_error(result)
+        else:
+            row["status"], row["error"] = "ok", ""
     except Exception as e:  # a failed run is a row, never a crashed sweep
-        row.update(dict.fromkeys(METRICS))
+        row.update(dict.fromkeys(METRICS), diverged_at_s=None)
         row["status"], row["error"] = "failed", _one_line(e)
     row["run_time_s"] = time.perf_counter() - start
     return row
@@ -455,9 +503,9 @@ def run_one(spec: RunSpec) -> dict:
 
 # ----------------------------------------------------------------------------- the CSV
 def columns(definition: SweepDefinition) -> list[str]:
-    """CSV columns: indices, parameters, seed and start, metrics, run time, status, error."""
+    """CSV columns: indices, parameters, seed, start, metrics, divergence, time, status, error."""
     return ["point", "sample", *(p.name for p in definition.grid), "seed", "q0_rad",
-            *METRICS, "run_time_s", "status", "error"]
+            *METRICS, "diverged_at_s", "run_time_s", "status", "error"]
 
 
 def _cell(value: Any) -> str:
@@ -492,6 +540,7 @@ def _parse_row(raw: dict[str, str], definition: SweepDefinition,
         row["q0_rad"] = [float(v) for v in json.loads(raw["q0_rad"])]
         for key in METRICS:
             row[key] = (raw[key] == "true") if key == "diverged" else _float_cell(raw[key])
+        row["diverged_at_s"] = _float_cell(raw["diverged_at_s"])
         row["run_time_s"] = float(raw["run_time_s"])
         row["status"], row["error"] = raw["status"], raw["error"]
     except (KeyError, ValueError, TypeError):
@@ -505,7 +554,9 @@ def _header_lines(definition: SweepDefinition) -> list[str]:
     return [
         f"{_HEADER_TAG} v{FORMAT_VERSION}; fingerprint {definition.fingerprint()}; "
         f"{definition.n_runs} runs = {definition.n_runs // definition.samples} settings x "
-        f"{definition.samples} samples; seed {definition.seed}; q0 spread "
+        f"{definition.samples} samples; "
+        f"{'seed as configured' if definition.seed is None else f'seed {definition.seed}'}; "
+        "q0 spread "
         f"{definition.q0_spread:g} rad; preset {definition.preset}; {grid}",
         "# definition " + json.dumps(definition.to_dict(), sort_keys=True, allow_nan=False),
     ]
@@ -778,13 +829,14 @@ def run_sweep(definition: SweepDefinition, out: str | os.PathLike[str] | None = 
             if point_scenario is None:  # invalid setting: its rows fail without running
                 rows[idx] = {"point": p, "sample": s, **overrides,
                              "seed": definition.run_seed(s),
-                             "q0_rad": None, **dict.fromkeys(METRICS), "run_time_s": 0.0,
+                             "q0_rad": None, **dict.fromkeys(METRICS),
+                             "diverged_at_s": None, "run_time_s": 0.0,
                              "status": "failed", "error": message}
                 counts["failed"] += 1
                 ran.append(idx)
                 continue
             todo.append((idx, RunSpec(p, s, point_scenario, definition.preset,
-                                      definition.samples > 1, definition.seed,
+                                      definition.draws, definition.seed or 0,
                                       definition.q0_spread)))
 
     def report() -> None:
@@ -831,7 +883,7 @@ def run_sweep(definition: SweepDefinition, out: str | os.PathLike[str] | None = 
                     result = fut.result()
                 except (Exception, asyncio.CancelledError) as e:  # a lost worker: still a row
                     result = {"seed": definition.run_seed(s), "q0_rad": None,
-                              **dict.fromkeys(METRICS),
+                              **dict.fromkeys(METRICS), "diverged_at_s": None,
                               "run_time_s": 0.0, "status": "failed", "error": _one_line(e)}
                 rows[idx] = {"point": p, "sample": s, **points[p], **result}
                 counts[result["status"]] += 1
@@ -1074,16 +1126,22 @@ PARAM_HELP = (
 ).format(aliases=", ".join(ALIASES))
 
 EPILOG = """\
-samples: with --samples 1 each setting runs once, as configured (its noise seed and q0).
-With --samples N > 1, sample j of every setting gets the same noise seed and start
-q0 + uniform(+-q0-spread) per joint (clipped to the joint limits), drawn from
-numpy.random.SeedSequence(--seed, spawn_key=(j,)): results do not depend on the workers.
+seeds: with a sweep seed S (--seed S; 0 when --samples N > 1 and no --seed), sample j of
+every setting gets the same noise seed and start q0 + uniform(+-q0-spread) per joint
+(clipped to the joint limits), drawn from numpy.random.SeedSequence(S, spawn_key=(j,)), i.e.
+SeedSequence(S).spawn(N)[j]. So the same S gives the same rows (whatever the workers, and
+across an interrupted and resumed sweep), another S other noise and starts, and the settings
+are compared on common random numbers. Without --seed, --samples 1 keeps each setting as
+configured (the config's own noise seed and q0), so that a row is exactly the run of
+`elregion simulate` with that setting; pass --seed to draw it instead.
 
 CSV (--out): two '#' lines (the sweep's fingerprint and definition), then one row per run:
-point, sample, the parameters, seed, q0_rad, the metrics of `elregion simulate`, run_time_s,
-status (ok, diverged, failed) and error. It is rewritten atomically every few seconds, at
-the end and on Ctrl-C. Rerunning the same sweep on an existing CSV keeps its ok and diverged
-rows and runs the rest; a CSV of another sweep is refused.
+point, sample, the parameters, seed, q0_rad, the metrics of `elregion simulate`,
+diverged_at_s (empty unless diverged), run_time_s, status (ok, diverged, failed) and error
+(why a run failed or diverged: "diverged at t = 0.25 s: non-finite torque or state").
+It is rewritten atomically every few seconds, at the end and on Ctrl-C. Rerunning the same
+sweep on an existing CSV keeps its ok and diverged rows and runs the rest; a CSV of another
+sweep is refused.
 
 exit codes: 0 done (whatever the rows' status), 2 bad input, 130 interrupted (rerun to resume).
 
@@ -1133,11 +1191,14 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--param", action="append", required=True, metavar="NAME=VALUES",
                    help=PARAM_HELP)
     p.add_argument("--samples", type=_positive_int, default=1, metavar="N",
-                   help="seeded runs per setting (default: 1, the scenario as configured)")
-    p.add_argument("--seed", type=_seed, default=0, metavar="N",
-                   help="sweep seed of the samples' noise seeds and starts (default: 0)")
+                   help="seeded runs per setting (default: 1)")
+    p.add_argument("--seed", type=_seed, default=None, metavar="N",
+                   help="sweep seed: each run's noise seed and start offset are drawn from it "
+                        "and the run's sample index (see 'seeds' below); same seed, same rows. "
+                        "Default: 0 with --samples > 1; with --samples 1 none, each setting "
+                        "runs with the config's own seed and q0, as `elregion simulate` does")
     p.add_argument("--q0-spread", type=_spread, default=DEFAULT_Q0_SPREAD, metavar="RAD",
-                   help="half-width of the uniform start offset per joint with --samples > 1 "
+                   help="half-width of the uniform start offset per joint of a drawn run "
                         f"[rad] (default: {DEFAULT_Q0_SPREAD:g}; 0: start exactly at q0)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_positive_int, metavar="K",

@@ -108,7 +108,7 @@ def test_parse_param_types_by_field() -> None:
     ("b_E=nan", "NaN"),
     ("regions.normalized=yes", "true or false"),
     ("b_E=null", "null is not allowed"),
-    ("seed=1,2", "--samples N and --seed N"),
+    ("seed=1,2", "use --seed N"),
 ])
 def test_parse_param_refuses_bad_input(text: str, fragment: str) -> None:
     with pytest.raises(ConfigError, match=None) as e:
@@ -169,8 +169,11 @@ def test_sweep_rows_statuses_and_csv(full) -> None:
     assert all(r["task_rmse_m"] is None and r["q0_rad"] is None for r in failed)
     ok = [r for r in rows if r["b_E"] != -1.0]
     assert all(r["status"] == "ok" and r["error"] == "" for r in ok)
+    assert all(r["diverged_at_s"] is None and r["diverged"] is False for r in ok)
     assert all(math.isfinite(r[k]) for r in ok for k in METRICS if k not in (
-        "diverged", "exit_singular_region_s"))
+        "diverged", "exit_singular_region_s", "orientation_rmse_rad",
+        "orientation_max_error_rad"))
+    assert all(r["orientation_rmse_rad"] is None for r in ok)  # a position task
     # Common random numbers: sample j has the same seed and start in every setting, within
     # the spread of the scenario's q0 = [-0.5, 0.05].
     for j in range(SAMPLES):
@@ -182,7 +185,8 @@ def test_sweep_rows_statuses_and_csv(full) -> None:
     assert ok[0]["q0_rad"] != ok[1]["q0_rad"]
     # The CSV: two comment lines, the columns, the rows; read back exactly.
     text = out.read_text().splitlines()
-    assert text[0].startswith("# elregion sweep v1; fingerprint " + d.fingerprint())
+    assert text[0].startswith(f"# elregion sweep v{sweep.FORMAT_VERSION}; fingerprint "
+                              + d.fingerprint())
     assert text[1].startswith("# definition {")
     assert text[2].split(",") == sweep.columns(d)
     assert len(data_rows(out)) == 12
@@ -207,7 +211,7 @@ def test_sweep_rows_match_runs_one_by_one(full) -> None:
 
 def test_worker_side_failure_is_a_row_and_samples_1_runs_the_scenario(client) -> None:
     """(b) A setting that passes validation but fails in build (q0 of 3 joints) is a row."""
-    d = definition(["q0=-0.4:0.1,0:0:0", "duration=1"], samples=1)
+    d = definition(["q0=-0.4:0.1,0:0:0", "duration=1"], samples=1, seed=None)
     outcome = run_sweep(d, None, client=client)
     good, bad = outcome.rows
     assert bad["status"] == "failed" and "q0" in bad["error"] and bad["run_time_s"] > 0
@@ -227,6 +231,76 @@ def test_invalid_settings_fail_without_starting_a_cluster(monkeypatch) -> None:
     assert summary.best_rmse is None and summary.counts["failed"] == 4
     text = summary.text()
     assert "no ok run" in text and "failed x2: regions.N: 3 must be even" in text
+
+
+def test_seed_counts_with_one_sample_and_rows_keep_their_identity(client, tmp_path) -> None:
+    """--seed with --samples 1 draws the runs: same seed, same rows; other seed, other rows."""
+    params = ["mass_error=0,0.2", "duration=0.2"]
+    runs = {seed: run_sweep(definition(params, samples=1, seed=seed), None, client=client).rows
+            for seed in (0, 5)}
+    again = run_sweep(definition(params, samples=1, seed=5), None, client=client).rows
+    assert without_run_time(again) == without_run_time(runs[5])
+    for a, b in zip(runs[0], runs[5]):
+        assert a["status"] == b["status"] == "ok"
+        assert a["seed"] != b["seed"] and a["q0_rad"] != b["q0_rad"]
+        assert a["task_rmse_m"] != b["task_rmse_m"]
+    # Sample 0 is the same whatever the number of samples; and common to both settings.
+    assert {r["seed"] for r in runs[5]} == {sample_draw(5, 0, 2).seed}
+    assert definition(params, samples=1, seed=5).run_seed(0) == runs[5][0]["seed"]
+    # No --seed: as configured (the scenario's own seed); with samples > 1 that is seed 0.
+    assert definition(params, samples=1, seed=None).run_seed(0) == load_scenario(
+        None, None)[0].seed
+    assert definition(params, samples=3, seed=None) == definition(params, samples=3, seed=0)
+    assert len({definition(params, samples=1, seed=s).fingerprint() for s in (None, 0, 5)}) == 3
+    # Resume: a row deleted from the CSV is redrawn identically.
+    d = definition(params, samples=1, seed=5)
+    path = tmp_path / "seeded.csv"
+    write_sweep_csv(path, d, runs[5])
+    lines = path.read_text().splitlines(keepends=True)
+    path.write_text("".join(lines[:-1]))
+    resumed = run_sweep(d, path, client=client)
+    assert resumed.ran == [1] and resumed.kept == [0]
+    assert without_run_time(resumed.rows) == without_run_time(runs[5])
+
+
+BOOM = """
+robot: exo2dof
+q0: [-0.5, 0.0005]
+trajectory: {kind: paper51}
+regions: {normalized: false, push_max: .inf, push_margin: 0.0, alpha_s: 1000.0}
+task_space: {pull_max: .inf}
+afrbc: {K2: [1.5, 1.2], feedforward: fuzzy, theta_max: .inf}
+plant: {torque_limit: 1.0e+30}
+"""
+
+
+def test_diverged_row_has_its_time_and_error(client, tmp_path) -> None:
+    cfg = tmp_path / "boom.yaml"
+    cfg.write_text(BOOM)
+    scenario, preset = load_scenario(cfg, None)
+    d = SweepDefinition(scenario, preset, parse_grid(["duration=0.05"]))
+    out = tmp_path / "boom.csv"
+    (row,) = run_sweep(d, out, client=client).rows
+    alone = simulate(build(apply_overrides(scenario, {"duration": 0.05}), preset))
+    assert alone.diverged and row["status"] == "diverged" and row["diverged"] is True
+    assert row["diverged_at_s"] == alone.diverged_at
+    assert row["error"] == f"diverged at t = {alone.diverged_at:.4g} s: a joint speed above " \
+                           "10000 rad/s or a non-finite state after the last logged sample"
+    assert {k: row[k] for k in METRICS} == alone.metrics()
+    assert read_sweep_csv(out, d) == {0: row}  # kept on resume, time and error included
+    assert data_rows(out)[0]["diverged_at_s"] == repr(alone.diverged_at)
+    assert summarise([row], d).counts == {"ok": 0, "diverged": 1, "failed": 0}
+
+
+def test_divergence_error_names_a_non_finite_sample() -> None:
+    from types import SimpleNamespace
+
+    finite = np.zeros((3, 2))
+    bad = finite.copy()
+    bad[-1, 1] = np.nan
+    result = SimpleNamespace(diverged_at=0.059, tau_cmd=bad, q=finite, dq=finite)
+    assert sweep._divergence_error(result) == "diverged at t = 0.059 s: non-finite torque " \
+                                              "or state"
 
 
 def _no_cluster(*args, **kwargs):
@@ -339,6 +413,25 @@ def test_cli_one_worker_gives_the_same_rows(full, tmp_path, capsys) -> None:
     assert "best RMSE" in text and "best effort" in text and "failed x4" in text
 
 
+def test_cli_on_an_existing_scheduler_gives_the_local_rows(client, tmp_path) -> None:
+    """--scheduler ADDRESS: the rows of the same sweep run on the local cluster."""
+    params = ["b_E=-1,0.2", "duration=0.3"]
+    local = tmp_path / "local.csv"
+    run_sweep(definition(params, samples=1, seed=3), local, client=client)
+    remote = tmp_path / "remote.csv"
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=":0") as cluster:
+        args = parser().parse_args([
+            "sweep", *[a for p in params for a in ("--param", p)], "--seed", "3",
+            "--scheduler", cluster.scheduler_address, "--out", str(remote), "--quiet"])
+        assert args.func(args) == 0
+        assert cluster.scheduler.tasks == {}  # the sweep's client released its tasks
+    assert remote.read_text().splitlines()[:3] == local.read_text().splitlines()[:3]
+    rows = without_run_time(data_rows(remote))
+    assert rows == without_run_time(data_rows(local))
+    assert [r["status"] for r in rows] == ["failed", "ok"]
+
+
 @pytest.mark.parametrize(("argv", "fragment"), [
     (["--param", "nope=1", "--out", "{tmp}/x.csv"], "unknown parameter 'nope'"),
     (["--param", "K2=20:ten", "--out", "{tmp}/x.csv"], "'ten' is not a number"),
@@ -380,7 +473,8 @@ def test_help_documents_the_value_syntax(capsys) -> None:
         parser().parse_args(["sweep", "--help"])
     text = " ".join(capsys.readouterr().out.split())
     assert "K2=20:10,30:15 is [20, 10] then [30, 15]" in text
-    assert "SeedSequence" in text and "q0_rad" in text
+    assert "SeedSequence" in text and "q0_rad" in text and "diverged_at_s" in text
+    assert "--samples 1 keeps each setting as configured (the config's own noise seed" in text
 
 
 # ----------------------------------------------------------------------------- summary, plot
