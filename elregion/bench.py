@@ -27,6 +27,7 @@ import platform
 import statistics
 import sys
 import time
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -221,7 +222,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 print(f"bench: {robot} {c} ...", file=sys.stderr, flush=True)
             rows.append(bench_case(config, preset, c, steps=args.steps,
                                    duration=args.duration))
-    data = {"machine": machine(), "cases": rows, "fuzzy": bench_fuzzy()}
+    data: dict[str, Any] = {"machine": machine(), "cases": rows, "fuzzy": bench_fuzzy()}
     if args.json:
         write_json(args.json, data)
     if args.json != "-":

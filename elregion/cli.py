@@ -311,6 +311,7 @@ def _compare_table(scenario, preset: str, results: list[dict]) -> str:
     for r in results:
         row = [r["controller"]]
         for _, spec in cols[1:]:
+            assert spec is not None  # only the first column has none
             key, scale = spec
             v = r["metrics"][key]
             if isinstance(v, bool):

@@ -460,7 +460,8 @@ def load_scenario(path: str | os.PathLike[str] | None, preset: str | None = None
     data = raw
     if preset:
         # A preset may start from another one: `extends: NAME`.
-        chain, name = [], preset
+        chain: list[str] = []
+        name: str | None = preset
         while name is not None:
             if name in chain:
                 raise ConfigError(f"{path}: presets extend each other in a loop: {chain}")

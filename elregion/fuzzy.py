@@ -91,6 +91,7 @@ __all__ = [
     "TABLE_II",
     "FuzzyBasis",
     "FuzzyVariable",
+    "JointGaussianBasis",
     "PerJointBasis",
     "RegionInputs",
     "RegionTuner",
@@ -743,6 +744,13 @@ class RegionTuner:
     Outside the region (``rho ≥ 1``) the output is ``out_min``; ``rho < 0`` is read as 0 and
     the approach rate is clamped to ``[-rate_scale, rate_scale]``.
 
+    Monotonicity: the internal tuner is non-decreasing in the approach rate everywhere. The
+    external one is not at the set itself: Table I's column ZO is BA at both q̇2 = −1 and +1,
+    so for ``rho < 1/3`` a fast *retreat* (a → −rate_scale) raises the coefficient again
+    (10 at a = −1 against 7 at a = −0.5 on the set). It is non-decreasing for
+    ``a ≥ −rate_scale/2`` and at ``rho ≥ 1/3``; tests/test_fuzzy.py checks both, and the
+    counterexample.
+
     Args:
         kind: ``"external"`` (Table I semantics) or ``"internal"`` (Table II semantics).
         rate_scale: Approach rate that counts as high [unit of d per second], > 0; 1.0 is the
@@ -1226,6 +1234,8 @@ class JointGaussianBasis:
         mu = self._memberships(q, self._lo1, self._hi1, self._centres, self._inv_w)
         if self._dq is None:
             return mu.T
+        if dq is None:
+            raise InvalidParameter("dq", None, "joint velocities: this basis is over (q_j, q̇_j)")
         dlo, dhi, dcentres, dinv = self._dq
         nu = self._memberships(dq, dlo, dhi, dcentres, dinv)
         return (mu[:, :, None] * nu[:, None, :]).reshape(self.n, -1).T

@@ -243,19 +243,19 @@ def _check_structure(path: Path, root: ET.Element) -> None:
         raise MalformedURDF(f"invalid URDF {path}: <robot> has no name attribute")
     links = root.findall("link")
     names = [link.get("name") for link in links]
-    for tag, items in (("link", names), ("joint", [j.get("name") for j in root.findall("joint")])):
+    for kind, items in (("link", names), ("joint", [j.get("name") for j in root.findall("joint")])):
         if any(not n for n in items):
-            raise MalformedURDF(f"invalid URDF {path}: a <{tag}> has no name attribute")
-        dup = sorted({n for n in items if items.count(n) > 1})
+            raise MalformedURDF(f"invalid URDF {path}: a <{kind}> has no name attribute")
+        dup = sorted({str(n) for n in items if items.count(n) > 1})
         if dup:
-            raise MalformedURDF(f"invalid URDF {path}: duplicate {tag} name(s) {dup}")
-    children: dict[str, str] = {}
+            raise MalformedURDF(f"invalid URDF {path}: duplicate {kind} name(s) {dup}")
+    children: dict[str | None, str | None] = {}
     for joint in root.findall("joint"):
         jname = joint.get("name")
-        ends = {}
+        ends: dict[str, str | None] = {}
         for end in ("parent", "child"):
-            tag = joint.find(end)
-            ends[end] = None if tag is None else tag.get("link")
+            element = joint.find(end)
+            ends[end] = None if element is None else element.get("link")
             if ends[end] not in names:
                 raise MalformedURDF(f"invalid URDF {path}: joint {jname!r} has {end} link "
                                     f"{ends[end]!r}, which is not a <link> of the file")
@@ -294,8 +294,8 @@ def _check_structure(path: Path, root: ET.Element) -> None:
         mass = _numbers(path, inertial.find("mass"), "value", 1, (0.0,), what + " mass")[0]
         if mass < 0:
             raise MalformedURDF(f"invalid URDF {path}: {what} has mass {mass:g} < 0 [kg]")
-        tag = inertial.find("inertia")
-        i = {a: _numbers(path, tag, a, 1, (0.0,), what)[0]
+        inertia_tag = inertial.find("inertia")
+        i = {a: _numbers(path, inertia_tag, a, 1, (0.0,), what)[0]
              for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
         inertia = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]],
                             [i["ixz"], i["iyz"], i["izz"]]])

@@ -347,7 +347,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         log_tau[k], log_cmd[k] = tau, out.tau_raw
         log_g[k] = robot.gravity(q)
         log_s[k] = measure.of_jacobian(kin.J)
-        if pose:
+        if log_rot is not None:
             log_rot[k] = robot.orientation_error(kin.R, ref.R_d[k])
         for i, region in enumerate(regions):
             log_rho[k, i] = region.rho(q)
@@ -410,7 +410,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         region_names=tuple(r.describe() for r in regions),
         torque_limit=limit.copy(),
         position_axes=robot.task.selection[robot.task.position_rows, :3].copy(),
-        orientation_error=log_rot[keep] if pose else None,
+        orientation_error=None if log_rot is None else log_rot[keep],
         diverged=diverged,
         diverged_at=diverged_at,
         wall_time=wall,

@@ -741,9 +741,10 @@ class MeasureRegion(_Region):
         # s_c is smooth across q_j = c but 0/0 on it: evaluate a hair beside the set there.
         shifted = None
         for j, c in self.factors:
-            if abs(wrap_angle(q[j] - c)) < 1e-6:
+            d = float(wrap_angle(q[j] - c))
+            if abs(d) < 1e-6:
                 shifted = q.copy() if shifted is None else shifted
-                shifted[j] = c + (1e-6 if wrap_angle(q[j] - c) >= 0 else -1e-6)
+                shifted[j] = c + (1e-6 if d >= 0 else -1e-6)
         q = q if shifted is None else shifted
         s, g = self.measure.value_and_gradient(q)
         for j, c in self.factors:

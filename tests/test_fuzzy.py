@@ -25,6 +25,7 @@ from elregion.exceptions import InvalidOutputPath, InvalidParameter
 from elregion.fuzzy import (
     FuzzyBasis,
     FuzzyVariable,
+    JointGaussianBasis,
     PerJointBasis,
     RegionTuner,
     RuleBase,
@@ -852,3 +853,23 @@ def test_plot_fuzzy_surface_errors(tmp_path, monkeypatch):
     with pytest.raises(ImportError, match=r"pip install 'matplotlib"):
         plot_fuzzy_surface("kx", tmp_path / "kx.png")
     assert not os.listdir(tmp_path)
+
+
+@pytest.mark.parametrize("with_dq", [False, True])
+def test_joint_gaussian_basis_equals_one_fuzzy_basis_per_joint(with_dq):
+    # The controller's vectorised per-joint basis is FuzzyBasis over (q_j[, q̇_j]) for each j.
+    ranges = np.array([[-1.0, 1.0], [0.0, 2.5], [-3.0, 0.5]])
+    dq_range = (-1.5, 1.5) if with_dq else None
+    basis = JointGaussianBasis(ranges, 5, dq_range=dq_range)
+    rng = np.random.default_rng(SEED)
+    for _ in range(20):
+        q = rng.uniform(-3.5, 3.0, 3)  # also outside the ranges (clamped, as FuzzyBasis)
+        dq = rng.uniform(-2.0, 2.0, 3)
+        xi = basis(q, dq if with_dq else None)
+        assert xi.shape == (basis.rule_count, 3)
+        np.testing.assert_allclose(xi.sum(axis=0), 1.0, atol=1e-12)
+        for j in range(3):
+            specs = [(ranges[j, 0], ranges[j, 1], 5)] + ([(*dq_range, 5)] if with_dq else [])
+            x = np.array([q[j], dq[j]]) if with_dq else np.array([q[j]])
+            np.testing.assert_allclose(xi[:, j], FuzzyBasis(specs)(x), atol=1e-12)
+    assert basis.rule_count == (25 if with_dq else 5)

@@ -288,8 +288,9 @@ class AFRBC(Controller):
                     # reads "none" (NA), as the paper's Fig. 14 shows away from the region.
                     k_x.append(1.0)
                 else:
-                    rate = float(r_vec @ v_pos) / dist if dist > 1e-12 else 0.0
-                    k_x.append(self._smooth("k_x", i, float(kx_system(dist - region.a, rate)), t))
+                    approach = float(r_vec @ v_pos) / dist if dist > 1e-12 else 0.0
+                    k_x.append(self._smooth("k_x", i, float(kx_system(dist - region.a, approach)),
+                                            t))
         pull = task_pull(dx, x_pos, self._pos_rows, self.task_regions, k_p, k_x,
                          alpha_x=tp.alpha_x, radius=tp.radius, N=self.rp.N, Ne=tp.Ne,
                          printed=tp.printed)
@@ -328,7 +329,7 @@ class AFRBC(Controller):
             ff = terms.M @ self._alpha1_rate(t, alpha1, ref) + terms.C @ alpha1 + terms.G
         else:
             ff = np.zeros(model.n)
-        if self.use_fuzzy:
+        if self.use_fuzzy and self.theta is not None:
             xi = self._basis(q, dq)
             ff += (self.theta * xi).sum(axis=0)
             rate = xi * (-p.gamma * z2)
