@@ -1,6 +1,7 @@
 # UR5 (example-robot-data, 6 DoF) driven towards its singular sets.
 #
-#   elregion simulate --config configs/ur5.yaml                  # default = elbow, position task
+#   elregion simulate --config configs/ur5.yaml                  # default = stretch, pose task
+#   elregion simulate --config configs/ur5.yaml --preset elbow    # the same stretch, position task
 #   elregion simulate --config configs/ur5.yaml --preset elbow_pose
 #   elregion simulate --config configs/ur5.yaml --preset wrist   # the wrist through q5 = 0
 #   elregion compare  --config configs/ur5.yaml --controllers afrbc,dls,pinv
@@ -36,7 +37,20 @@ afrbc:
 
 presets:
   default:
-    extends: elbow
+    extends: stretch
+  # The full pose as the task, the elbow stretching to the outer boundary (elbow_joint = 0 at
+  # t = 5 s, a singularity of the 6×6 pose Jacobian whatever the other joints do) and back.
+  # The inverse-Jacobian baseline blows up here; AFRBC keeps the elbow out of its region.
+  stretch:
+    task: pose
+    afrbc:
+      alpha_dot_filter: 0.03   # [s]: α̇1 low-passed a little more at the region's edge
+    trajectory:
+      kind: sinusoid
+      center: [0.0, -1.0, 0.55, -1.6, -1.2, 0.0]
+      amplitude: [0.4, 0.2, 0.55, 0.2, 0.2, 0.3]
+      frequency: [0.1, 0.1, 0.15, 0.1, 0.1, 0.1]
+      phase: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
   # The elbow stretches towards the outer workspace boundary (down to elbow_joint = 0.1 rad)
   # and back. For the position of tool0 the stretched elbow is singular only with the wrist
   # stretched too: the wrist holds the external set's wrist_1 = -2.276, wrist_2 = -1.368.

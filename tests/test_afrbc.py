@@ -21,17 +21,21 @@ from elregion.trajectories import sample_reference
 
 
 def _lyapunov_run(feedforward: str, flip_adaptation: bool = False, gamma: float = 5.0,
-                  duration: float = 2.0, alpha1: str = "projected") -> np.ndarray:
-    """V along a run on an exact model, regions inactive, fixed coefficients, Λ = 0.
+                  duration: float = 2.0, alpha1: str = "projected", q2_start: float | None = None,
+                  regions: RegionParams | None = None, pull_max: float = 3.0) -> np.ndarray:
+    """V along a run on an exact model, fixed coefficients, Λ = 0.
 
-    V = P_x + ½ z2ᵀ M z2 (+ ½ Σ Θ̃ᵀΓ⁻¹Θ̃ with Θ* = 0: the nominal model is exact, so the fuzzy
-    residual's ideal weights are zero and Θ̃ = Θ̂, started at random).
+    V = P_s + P_x + ½ z2ᵀ M z2 (+ ½ Σ Θ̃ᵀΓ⁻¹Θ̃ with Θ* = 0: the nominal model is exact, so the
+    fuzzy residual's ideal weights are zero and Θ̃ = Θ̂, started at random). By default the arm
+    starts next to the trajectory, far from the regions; ``q2_start`` starts it elsewhere (inside
+    a region) and then the torque is applied unsaturated, as the continuous-time law assumes.
     """
     sc = Scenario(
         robot="exo2dof", duration=duration,
         trajectory=TrajectoryParams(center=(0.0, 1.2), amplitude=(0.3, 0.3), frequency=0.1),
-        regions=RegionParams(tuning="off"),
-        task_space=TaskSpaceParams(tune_kp=False, tune_kx=False, k_p=5.0, alpha_x=20.0),
+        regions=regions or RegionParams(tuning="off"),
+        task_space=TaskSpaceParams(tune_kp=False, tune_kx=False, k_p=5.0, alpha_x=20.0,
+                                   pull_max=pull_max),
         afrbc=AFRBCParams(K2=(20.0, 10.0), Lambda=0.0, gamma=gamma, feedforward=feedforward,
                           alpha_dot="filtered", alpha_dot_filter=0.0, alpha1=alpha1,
                           theta_max=1e9),
@@ -44,10 +48,13 @@ def _lyapunov_run(feedforward: str, flip_adaptation: bool = False, gamma: float 
     t = np.arange(int(round(duration / dt)) + 1) * dt
     ref = sample_reference(robot, setup.trajectory, t)
     q, v = ref.q_d[0] + np.array([0.03, -0.03]), np.zeros(2)
+    if q2_start is not None:
+        q[1] = q2_start
     values = []
     for k in range(len(t)):
         out = ctrl.compute(t[k], q, v, ref.at(k))
-        assert np.all(np.abs(out.tau_raw) < robot.effort)  # no saturation: V̇ ≤ 0 applies
+        if q2_start is None:
+            assert np.all(np.abs(out.tau_raw) < robot.effort)  # no saturation: V̇ ≤ 0 applies
         z2 = out.log["z2"]
         V = out.log["potential"] + 0.5 * z2 @ robot.mass_matrix(q) @ z2
         if ctrl.theta is not None:
@@ -55,7 +62,8 @@ def _lyapunov_run(feedforward: str, flip_adaptation: bool = False, gamma: float 
         values.append(V)
         if k == len(t) - 1:
             break
-        q, v = _rk4(lambda a, b, c: robot.forward_dynamics(a, b, c), q, v, out.tau, dt)
+        tau = out.tau if q2_start is None else out.tau_raw
+        q, v = _rk4(lambda a, b, c: robot.forward_dynamics(a, b, c), q, v, tau, dt)
         rate = out.theta_rate
         ctrl.integrate(-rate if (flip_adaptation and rate is not None) else rate, dt)
     return np.array(values)
@@ -68,6 +76,29 @@ def test_v_dot_is_nonpositive_along_a_run(alpha1) -> None:
     assert V[-1] < 1e-6 * V[0]
     assert dV.max() < 1e-6  # numerical noise only; typical |V̇| at the start is ~7
     assert dV.min() < -1.0
+
+
+@pytest.mark.parametrize("beta", [1e-3, 1e-2])
+def test_v_dot_is_nonpositive_leaving_a_region(beta) -> None:
+    # Start inside the external region (q2 = 0.12 < b): the push is active and V = P_s + P_x +
+    # ½z2ᵀMz2 must still fall. The law of the proof: push and pull uncapped (a cap makes them
+    # no longer the gradients of P_s, P_x), fixed β, unsaturated torque. A larger β at this
+    # start makes P_s too stiff for 1 kHz sampling (the discrete loop, not the law, fails).
+    regions = RegionParams(tuning="off", beta=beta, eta=beta, push_max=float("inf"))
+    V = _lyapunov_run("nominal", alpha1="resolved", duration=1.0, q2_start=0.12,
+                      regions=regions, pull_max=float("inf"))
+    dV = np.diff(V) / 1e-3
+    assert dV.max() < 0  # strictly decreasing all along, while inside and after leaving
+    assert V[-1] < 1e-4 * V[0]
+
+
+def test_v_rises_when_the_pull_is_capped() -> None:
+    # The same start with the default pull cap: Δε_x is then not ∂P_x/∂x and V can grow —
+    # the cap is a deliberate deviation from the proof (DESIGN; README "deviations").
+    regions = RegionParams(tuning="off", beta=1e-3, eta=1e-3, push_max=float("inf"))
+    V = _lyapunov_run("nominal", alpha1="resolved", duration=1.0, q2_start=0.12,
+                      regions=regions, pull_max=3.0)
+    assert np.diff(V).max() > 0
 
 
 def test_v_dot_with_adaptation_and_the_sign_of_eq43() -> None:

@@ -25,7 +25,7 @@ import umsgpack
 
 from elregion import InvalidOutputPath, InvalidParameter, Robot
 from elregion.viz import meshcat_html
-from elregion.viz.meshcat_html import RegionShape, export_html
+from elregion.viz.meshcat_html import RegionShape, RegionTrace, export_html
 
 ROOT = Path(__file__).resolve().parents[1]
 FPS = 30.0
@@ -211,27 +211,67 @@ def test_twenty_second_kilohertz_run_stays_well_under_budget(exo: Robot, tmp_pat
     assert len(keys) == 601 and keys[-1]["time"] == pytest.approx(600.0)
 
 
-def test_ur5_collada_meshes_are_embedded_with_one_material_per_geometry(tmp_path: Path) -> None:
+def test_ur5_meshes_are_embedded_simplified_one_flat_geometry_per_colour(tmp_path: Path) -> None:
     ur5 = Robot.from_name("ur5")
     t = np.linspace(0.0, 1.0, 101)
     q = ur5.q_home + 0.3 * np.sin(np.outer(t, np.arange(1, ur5.n + 1)))
-    commands = scene_commands(export_html(ur5, t, q, tmp_path / "ur5.html").read_text())
-    meshes = [
-        c["object"]["object"] for c in commands
-        if c["type"] == "set_object" and c["object"]["object"]["type"] == "_meshfile_object"
-    ]
-    assert len(meshes) == len(ur5.visual_model().geometryObjects) == 7
-    geometry_types = {
-        g["type"] for c in commands if c["type"] == "set_object"
-        for g in c["object"].get("geometries", [])
-    }
-    assert "_meshfile" not in geometry_types  # deprecated: the viewer warns for each
-    for mesh in meshes:
-        assert mesh["format"] == "dae"
-        root = ET.fromstring(mesh["data"])
-        for geometry in (e for e in root.iter() if e.tag.endswith("geometry")):
-            prims = [c for m in geometry for c in m if c.tag.endswith(("triangles", "polylist"))]
-            assert len(prims) <= 1
+    out = export_html(ur5, t, q, tmp_path / "ur5.html")
+    commands = scene_commands(out.read_text())
+    objects = by_path(commands, "set_object")
+    assert not any(c["object"]["object"]["type"] == "_meshfile_object" for c in objects.values())
+    parts = {path: c for path, c in objects.items() if re.search(r"/part_\d+$", path)}
+    visuals = {path.rpartition("/part_")[0] for path in parts}
+    assert len(visuals) == len(ur5.visual_model().geometryObjects) == 7
+    triangles = 0
+    for command in parts.values():
+        (geometry,) = command["object"]["geometries"]
+        (material,) = command["object"]["materials"]
+        assert geometry["type"] == "BufferGeometry"
+        assert set(geometry["data"]["attributes"]) == {"position"}  # normals: flat shading
+        assert geometry["data"]["index"]["type"] == "Uint16Array"
+        assert material["flatShading"] is True
+        triangles += len(geometry["data"]["index"]["array"].data) // 6
+    loaded = sum(g.geometry.num_tris for g in ur5.visual_model().geometryObjects)
+    assert 0.1 * loaded < triangles < 0.5 * loaded  # simplified, not gutted
+    wrist = [c for path, c in parts.items() if "wrist_1_link_0" in path]
+    colors = {c["object"]["materials"][0]["color"] for c in wrist}
+    assert len(colors) >= 2 and 0x405968 in colors  # dark housings, the blue cap
+    assert out.stat().st_size < 2_000_000  # 11 MB with the Collada files embedded whole
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_collada_reader_matches_the_mesh_pinocchio_loaded(name: str) -> None:
+    robot = Robot.from_name(name)
+    for geom in robot.visual_model().geometryObjects:
+        parts = meshcat_html._dae_mesh_parts(Path(geom.meshPath).read_text())
+        assert parts is not None, geom.name
+        loaded = np.asarray(geom.geometry.vertices())
+        read = np.vstack([p.vertices for p in parts]) * np.asarray(geom.meshScale)
+        np.testing.assert_allclose(read.min(axis=0), loaded.min(axis=0), atol=1e-6)
+        np.testing.assert_allclose(read.max(axis=0), loaded.max(axis=0), atol=1e-6)
+        count = sum(len(p.faces) for p in parts)  # assimp drops a few degenerate triangles
+        assert geom.geometry.num_tris <= count <= 1.001 * geom.geometry.num_tris
+    assert meshcat_html._dae_mesh_parts("not xml <") is None
+
+
+def test_vertex_clustering_keeps_the_shape_to_a_cell() -> None:
+    vertices, faces = meshcat_html._ball(np.zeros(3), 0.1, 96)
+    cell = 0.01
+    v, f = meshcat_html._cluster_vertices(vertices, faces, cell)
+    assert len(f) < 0.5 * len(faces) and len(v) < 0.5 * len(vertices)
+    radius = np.linalg.norm(v, axis=1)
+    assert np.all(radius <= 0.1 + 1e-12) and np.all(radius > 0.1 - cell)
+    assert np.all((f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2]))
+    assert len(np.unique(np.sort(f, axis=1), axis=0)) == len(f)  # no triangle twice
+    assert set(np.unique(f)) == set(range(len(v)))  # no unused vertex
+    # Without a cell nothing is merged: every triangle and vertex stays, in its place.
+    v0, f0 = meshcat_html._cluster_vertices(vertices, faces, 0.0)
+    assert len(f0) == len(faces) and len(v0) == len(vertices)
+
+    def corners(v: np.ndarray, f: np.ndarray) -> set[tuple]:
+        return {tuple(sorted(map(tuple, np.round(tri, 12)))) for tri in v[f]}
+
+    assert corners(v0, f0) == corners(vertices, faces)
 
 
 def test_dae_split_keeps_every_primitive_and_material() -> None:
@@ -380,6 +420,7 @@ def test_failed_write_keeps_the_old_file_and_leaves_no_partial_one(
         ({"q": np.zeros((5, 3))}, "invalid q"),
         ({"t": np.array([0.0, 0.1, 0.1, 0.3, 0.4])}, "strictly increasing"),
         ({"tool_path": np.zeros((5, 2))}, "tool_path"),
+        ({"tool_path": np.zeros((0, 3))}, "tool_path"),
         ({"fps": 0.0}, "fps"),
         ({"regions": [object()]}, "RegionShape"),
     ],
@@ -392,6 +433,57 @@ def test_malformed_input_is_rejected_without_a_server(
     t, q = args.pop("t"), args.pop("q")
     with pytest.raises(InvalidParameter, match=match):
         export_html(exo, t, q, tmp_path / "x.html", **args)
+
+
+def test_a_run_of_one_sample_is_drawn_with_its_tool_position_marked(
+    exo: Robot, tmp_path: Path
+) -> None:
+    q = np.array([[0.3, 0.8]])
+    tool = tool_positions(exo, q)
+    out = export_html(exo, [0.0], q, tmp_path / "one.html", tool_path=tool, desired_path=tool)
+    commands = scene_commands(out.read_text())
+    objects = by_path(commands, "set_object")
+    for name in ("actual", "desired"):
+        path = f"/meshcat/elregion/paths/{name}"
+        assert objects[path]["object"]["geometries"][0]["type"] == "SphereGeometry"
+        moved = by_path(commands, "set_transform")[path]["matrix"]
+        np.testing.assert_allclose(np.reshape(moved, (4, 4)).T[:3, 3], tool[0], atol=1e-12)
+    (anim,) = [c for c in commands if c["type"] == "set_animation"]
+    assert all(len(t["keys"]) == 1 for a in anim["animations"] for t in a["clip"]["tracks"])
+
+
+def test_region_trace_is_drawn_as_a_tube_and_marks(exo: Robot, tmp_path: Path) -> None:
+    t, q = exo_run(1.0)
+    tool = tool_positions(exo, q[::10])
+    trace = RegionTrace(
+        paths=(tool[10:40], tool[60:61]), marks=tool[[20]], radius=0.01, color=0xFF7F0E,
+        label="external region q2 = 0",
+    )
+    out = export_html(exo, t, q, tmp_path / "trace.html", tool_path=tool, regions=[trace])
+    html = out.read_text()
+    objects = by_path(scene_commands(html), "set_object")
+    node = "/meshcat/elregion/regions/external_region_q2_=_0"
+    assert {f"{node}/band", f"{node}/marks"} <= set(objects)
+    assert not [p for p in objects if p.startswith(node + "/outer")]  # no shell
+    band = positions_of(objects[f"{node}/band"]).astype(float)
+    # The tube's vertices are one radius from the stretch it follows, the ball's from its point.
+    ball = np.abs(np.linalg.norm(band - tool[60], axis=1) - 0.01) < 1e-6
+    assert 20 < ball.sum() < len(band)
+    a, b = tool[10:39], tool[11:40]
+    along = np.clip(np.einsum("vsk,sk->vs", band[~ball, None] - a, b - a)
+                    / np.einsum("sk,sk->s", b - a, b - a), 0.0, 1.0)
+    nearest = a + along[..., None] * (b - a)
+    d = np.linalg.norm(band[~ball, None] - nearest, axis=2).min(axis=1)
+    np.testing.assert_allclose(d, 0.01, rtol=2e-3)
+    marks = positions_of(objects[f"{node}/marks"])
+    np.testing.assert_allclose(np.linalg.norm(marks - tool[20], axis=1), 0.02, rtol=1e-5)
+    assert "external region q2 = 0" in html  # in the legend
+    with pytest.raises(InvalidParameter, match="something to draw"):
+        RegionTrace(paths=(), marks=np.zeros((0, 3)), radius=0.01)
+    with pytest.raises(InvalidParameter, match="radius"):
+        RegionTrace(paths=(tool,), marks=(), radius=0.0)
+    with pytest.raises(InvalidParameter, match="shape"):
+        RegionTrace(paths=(tool[:, :2],), marks=(), radius=0.01)
 
 
 def test_region_shape_is_checked_and_normalised() -> None:
@@ -513,7 +605,7 @@ def test_exported_page_shows_the_arm_in_two_poses_without_errors(
 
 @pytest.mark.browser
 @browser
-def test_ur5_collada_meshes_load_in_the_browser(tmp_path: Path) -> None:
+def test_ur5_simplified_meshes_show_in_the_browser(tmp_path: Path) -> None:
     ur5 = Robot.from_name("ur5")
     t = np.linspace(0.0, 1.0, 31)
     page = export_html(ur5, t, np.tile(ur5.q_home, (len(t), 1)), tmp_path / "ur5.html")

@@ -21,8 +21,9 @@ def _run(config: str, preset: str, controller: str = "afrbc", duration: float = 
     return setup, simulate(setup)
 
 
-@pytest.mark.parametrize("config, preset", [("ur5", "elbow"), ("ur5", "elbow_pose"),
-                                            ("ur5", "wrist"), ("panda", "reach")])
+@pytest.mark.parametrize("config, preset", [("ur5", "stretch"), ("ur5", "elbow"),
+                                            ("ur5", "elbow_pose"), ("ur5", "wrist"),
+                                            ("panda", "reach")])
 def test_scenarios_run_and_leave_their_regions(config, preset) -> None:
     setup, r = _run(config, preset)
     m = r.metrics()
@@ -45,10 +46,12 @@ def test_panda_pushes_in_the_null_space_of_its_redundant_task() -> None:
     assert setup.robot.n == 7 and setup.robot.task.dim == 3 and ctrl.redundant
 
 
-def test_inverse_jacobian_blows_up_where_afrbc_does_not() -> None:
-    # the wrist passes through wrist_2_joint = 0, an interior singular set
-    _, pinv = _run("ur5", "wrist", "pinv", duration=6.0)
-    _, afrbc = _run("ur5", "wrist", "afrbc", duration=6.0)
+@pytest.mark.parametrize("preset", ["stretch", "wrist"])
+def test_inverse_jacobian_blows_up_where_afrbc_does_not(preset) -> None:
+    # stretch: the elbow reaches elbow_joint = 0 (outer boundary) at t = 5 s; wrist: the wrist
+    # passes through wrist_2_joint = 0, an interior singular set. Both are pose tasks (6 × 6 J).
+    setup, pinv = _run("ur5", preset, "pinv", duration=6.0)
+    _, afrbc = _run("ur5", preset, "afrbc", duration=6.0)
     assert pinv.metrics()["max_abs_commanded_torque_nm"] > 1e3
     assert afrbc.metrics()["max_abs_commanded_torque_nm"] < 200
     assert afrbc.metrics()["min_singularity_measure"] > 100 * pinv.metrics()[

@@ -15,6 +15,12 @@ How it works (DESIGN.md §7):
   moving link carries a position and a quaternion track sampled at ``fps``; the link's geometries
   are static children of that node. A 20 s run of the two-link exoskeleton at 30 fps adds about
   0.17 MB to the ~0.85 MB viewer bundle (1.1 MB in all).
+- Mesh files are not embedded as they are (a UR5's Collada files are 6.7 MB, a Panda's 10.6 MB,
+  a third more in base64): each mesh is read (Collada with its materials' colours, anything else
+  as Pinocchio loaded it), simplified by vertex clustering on a grid of about 1/500 of the
+  drawing's size (about a pixel at the framed view), and sent as binary positions and a 16-bit
+  index, one flat-shaded geometry per colour. A 20 s UR5 run is then about 2 MB, a Panda's
+  2.6 MB. Only a textured Collada file is still embedded whole, for the viewer's loader.
 - The viewer's orbit controls always look at the world origin and meshcat 0.3.2 has no command to
   move that target, so the scene is framed by translating the whole drawing by minus the centre of
   its bounding box and placing the camera on the far side of it; the robot base is then not at
@@ -57,7 +63,7 @@ from elregion.exceptions import InvalidOutputPath, InvalidParameter
 if TYPE_CHECKING:
     from elregion.robot import Robot
 
-__all__ = ["RegionShape", "export_html"]
+__all__ = ["RegionShape", "RegionTrace", "export_html"]
 
 #: Colours of the actual (solid) and desired (dashed) tool paths, 0xRRGGBB.
 ACTUAL_PATH_COLOR = 0xD62728
@@ -68,6 +74,9 @@ _FOV_DEG = 40.0  # vertical field of view of the camera [deg]
 _ASPECT = 4.0 / 3.0  # window aspect ratio assumed when framing (wider windows show more)
 _FILL = 0.9  # fraction of the view the drawing's bounding box should fill
 _VIEW_3D = np.array([1.0, 0.7, 0.55])  # direction from the target to the camera for 3-D robots
+#: Mesh visuals are simplified with cubes of this side, as a fraction of the diagonal of the
+#: drawing's bounding box (1/500: about 3 mm for a UR5 or a Panda, 1 px at the framed size).
+_MESH_CELL = 1.0 / 500.0
 _MAX_FRAMES = 100_000  # animation keys per track (about 30 MB of animation per link)
 _START_TIMEOUT = 30.0  # [s] for the meshcat server to start
 _REPLY_TIMEOUT = 120.0  # [s] for the server to answer one command
@@ -173,6 +182,71 @@ class RegionShape:
         object.__setattr__(self, "opacity", opacity)
 
 
+@dataclass(frozen=True, eq=False)
+class RegionTrace:
+    """A region drawn where a run met it, for robots whose regions are not flat bands.
+
+    A translucent tube of radius ``radius`` follows each stretch of tool positions the run spent
+    inside the region (a stretch of one point is a ball), and an opaque ball of twice that radius
+    marks each of ``marks`` (for example where the run came closest to the singular set). Nothing
+    is drawn around the rest of the workspace, so the trace does not hide the robot.
+
+    The values are checked and normalised on construction: ``paths`` becomes a tuple of
+    read-only float arrays, ``marks`` one array (possibly empty), ``color`` an int ``0xRRGGBB``.
+
+    Attributes:
+        paths: Stretches of tool positions inside the region [m], each of shape (m, 3), m >= 1.
+        marks: Points to mark [m], shape (k, 3), k >= 0.
+        radius: Tube radius [m], > 0.
+        color: RGB colour, an int ``0xRRGGBB`` or three floats in [0, 1].
+        opacity: Opacity of the tube in [0, 1] (the marks are opaque).
+        label: Name shown in the legend and used for the scene node.
+
+    Raises:
+        InvalidParameter: A value has the wrong shape, is not finite or out of range, or there is
+            nothing to draw (no path and no mark).
+    """
+
+    paths: tuple[np.ndarray, ...]
+    marks: np.ndarray
+    radius: float
+    color: int | tuple[float, float, float] = 0xFF7F0E
+    opacity: float = 0.35
+    label: str = "region"
+
+    def __post_init__(self) -> None:
+        try:
+            paths = tuple(np.array(p, dtype=float) for p in self.paths)
+            marks = np.array(self.marks, dtype=float).reshape(-1, 3)
+        except (TypeError, ValueError) as e:
+            raise InvalidParameter(
+                "RegionTrace paths/marks", (self.paths, self.marks), "positions [m] of shape (m, 3)"
+            ) from e
+        for p in (*paths, marks):
+            if p.ndim != 2 or p.shape[1] != 3 or not np.all(np.isfinite(p)):
+                raise InvalidParameter(
+                    "RegionTrace paths/marks", p.shape, "finite positions [m] of shape (m, 3)"
+                )
+        paths = tuple(p for p in paths if len(p))
+        if not paths and not len(marks):
+            raise InvalidParameter("RegionTrace", "no path and no mark", "something to draw")
+        radius = _finite_float(self.radius, "RegionTrace.radius")
+        if radius <= 0:
+            raise InvalidParameter("RegionTrace.radius", self.radius, "a radius > 0 [m]")
+        opacity = _finite_float(self.opacity, "RegionTrace.opacity")
+        if not 0.0 <= opacity <= 1.0:
+            raise InvalidParameter("RegionTrace.opacity", self.opacity, "a number in [0, 1]")
+        if not isinstance(self.label, str) or not self.label.strip():
+            raise InvalidParameter("RegionTrace.label", self.label, "a non-empty string")
+        for p in (*paths, marks):
+            p.setflags(write=False)
+        object.__setattr__(self, "paths", paths)
+        object.__setattr__(self, "marks", marks)
+        object.__setattr__(self, "radius", radius)
+        object.__setattr__(self, "color", _color_int(self.color, "RegionTrace.color"))
+        object.__setattr__(self, "opacity", opacity)
+
+
 def _finite_float(value: object, name: str) -> float:
     try:
         x = float(value)  # type: ignore[arg-type]
@@ -224,7 +298,7 @@ def export_html(
     *,
     tool_path: np.ndarray | None = None,
     desired_path: np.ndarray | None = None,
-    regions: Sequence[RegionShape] = (),
+    regions: Sequence[RegionShape | RegionTrace] = (),
     fps: float = 30.0,
     title: str = "elregion",
 ) -> Path:
@@ -234,23 +308,26 @@ def export_html(
     joint positions are linearly interpolated to the frame times); the animation starts when the
     page opens and loops. The actual tool path is drawn as a solid line
     (:data:`ACTUAL_PATH_COLOR`), the desired one dashed (:data:`DESIRED_PATH_COLOR`), each
-    thinned to at most :data:`MAX_PATH_POINTS` points, and each region as a translucent band or
-    shell with its boundary circles. The camera is set so that robot, paths and regions fill the
+    thinned to at most :data:`MAX_PATH_POINTS` points (a path of one point is marked by a dot),
+    and each region as a translucent band or shell with its boundary circles
+    (:class:`RegionShape`) or as a tube along the stretches of a run inside it with a ball at its
+    marks (:class:`RegionTrace`). The camera is set so that robot, paths and regions fill the
     view; a planar robot (a position task with two translational axes, or regions sharing one
     normal) is seen along its plane's normal. A legend in the top-left corner names the colours.
 
     The file is written atomically (a temporary file in the same folder, then renamed), so a
-    failure leaves no partial file. Size: about 0.9 MB for the viewer, plus the meshes as they are
-    on disk (a third more, base64), plus about 0.3 KB per frame and moving link.
+    failure leaves no partial file. Size: about 0.9 MB for the viewer, plus the simplified meshes
+    (0.5 MB for a UR5, 1.2 MB for a Panda; see the module docstring), plus about 0.2 KB per
+    frame and moving link.
 
     Args:
         robot: The robot; its reduced model and visual model are drawn.
         t: Sample times [s], shape (k,), strictly increasing.
         q: Joint positions [rad or m], shape (k, robot.n).
         out_path: HTML file to write; its folder must exist and be writable.
-        tool_path: Actual tool positions in the world [m], shape (m, 3), m >= 2 (usually k).
-        desired_path: Desired tool positions in the world [m], shape (m, 3), m >= 2.
-        regions: Regions to draw.
+        tool_path: Actual tool positions in the world [m], shape (m, 3), m >= 1 (usually k).
+        desired_path: Desired tool positions in the world [m], shape (m, 3), m >= 1.
+        regions: Regions to draw (:class:`RegionShape` or :class:`RegionTrace`).
         fps: Animation frame rate [1/s], in (0, 240]; at least 25 for smooth playback.
         title: Page title and legend heading.
 
@@ -352,23 +429,23 @@ def _check_points(points: object, name: str) -> np.ndarray | None:
         arr = np.asarray(points, dtype=float)
     except (TypeError, ValueError) as e:
         raise InvalidParameter(name, points, "positions [m] of shape (m, 3)") from e
-    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 2:
-        raise InvalidParameter(name, arr.shape, "positions [m] of shape (m, 3) with m >= 2")
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 1:
+        raise InvalidParameter(name, arr.shape, "positions [m] of shape (m, 3) with m >= 1")
     if not np.all(np.isfinite(arr)):
         raise InvalidParameter(name, "non-finite values", "finite positions [m]")
     return arr
 
 
-def _check_regions(regions: object) -> list[RegionShape]:
-    if isinstance(regions, RegionShape):
+def _check_regions(regions: object) -> list[RegionShape | RegionTrace]:
+    if isinstance(regions, (RegionShape, RegionTrace)):
         return [regions]
     try:
         shapes = list(regions)  # type: ignore[call-overload]
     except TypeError as e:
-        raise InvalidParameter("regions", regions, "a sequence of RegionShape") from e
-    bad = [r for r in shapes if not isinstance(r, RegionShape)]
+        raise InvalidParameter("regions", regions, "a sequence of RegionShape/RegionTrace") from e
+    bad = [r for r in shapes if not isinstance(r, (RegionShape, RegionTrace))]
     if bad:
-        raise InvalidParameter("regions", bad[0], "a sequence of RegionShape")
+        raise InvalidParameter("regions", bad[0], "a sequence of RegionShape/RegionTrace")
     return shapes
 
 
@@ -447,7 +524,7 @@ def _content_spheres(
     q_frames: np.ndarray,
     actual: np.ndarray | None,
     desired: np.ndarray | None,
-    regions: list[RegionShape],
+    regions: list[RegionShape | RegionTrace],
 ) -> list[tuple[np.ndarray, float]]:
     """Spheres (centre [m] (3,), radius [m]) that enclose everything drawn over the run."""
     spheres: list[tuple[np.ndarray, float]] = []
@@ -466,6 +543,10 @@ def _content_spheres(
         if path is not None:
             spheres.extend((p, 0.0) for p in _thin(path, 400))
     for region in regions:
+        if isinstance(region, RegionTrace):
+            spheres.extend((p, region.radius) for path in region.paths for p in _thin(path, 400))
+            spheres.extend((p, 2 * region.radius) for p in region.marks)
+            continue
         c = np.array(region.center)
         if region.normal is None:
             spheres.append((c, region.r_outer))
@@ -475,7 +556,9 @@ def _content_spheres(
     return spheres
 
 
-def _view_direction(robot: Robot, regions: list[RegionShape]) -> tuple[np.ndarray, bool]:
+def _view_direction(
+    robot: Robot, regions: list[RegionShape | RegionTrace]
+) -> tuple[np.ndarray, bool]:
     """Unit direction from the camera to the target, shape (3,), and whether the robot is planar.
 
     A planar robot is seen along its plane's normal, with x (or y) to the right and z up;
@@ -486,8 +569,8 @@ def _view_direction(robot: Robot, regions: list[RegionShape]) -> tuple[np.ndarra
     if task.kind == "position" and task.dim == 2:
         rows = task.selection[:, :3]
         normal = np.cross(rows[0], rows[1])
-    elif regions and all(r.normal is not None for r in regions):
-        normals = np.array([r.normal for r in regions])
+    elif regions and all(isinstance(r, RegionShape) and r.normal is not None for r in regions):
+        normals = np.array([r.normal for r in regions if isinstance(r, RegionShape)])
         if np.all(np.abs(normals @ normals[0]) > 1 - 1e-9):
             normal = normals[0]
     if normal is None:
@@ -914,6 +997,295 @@ def _split_dae_primitives(text: str) -> str | None:
     return ET.tostring(root, encoding="unicode")
 
 
+# ----------------------------------------------------------------------------- mesh simplification
+@dataclass(frozen=True)
+class _MeshPart:
+    """Triangles of one colour of a mesh visual, in the geometry's frame (URDF scale applied)."""
+
+    vertices: np.ndarray  # (v, 3) [m]
+    faces: np.ndarray  # (f, 3) vertex indices
+    color: int  # 0xRRGGBB
+    opacity: float
+
+
+class _IndexedMeshGeometry:
+    """A ``BufferGeometry`` of positions and a triangle index, nothing else.
+
+    Like meshcat's ``TriangularMeshGeometry`` but with a 16-bit index when the vertices allow it
+    (half the size). No normals are sent: the parts are drawn flat-shaded.
+    """
+
+    def __init__(self, vertices: np.ndarray, faces: np.ndarray) -> None:
+        self.uuid = str(uuid.uuid4())
+        self.vertices = np.ascontiguousarray(vertices, dtype=np.float32)
+        small = len(self.vertices) <= 0xFFFF
+        self.faces = np.ascontiguousarray(faces, dtype=np.uint16 if small else np.uint32)
+
+    def intrinsic_transform(self) -> np.ndarray:
+        """Identity: the vertices are in the geometry's frame."""
+        return np.eye(4)
+
+    def lower_in_object(self, object_data: dict[str, Any]) -> str:
+        """Add this geometry to a set_object payload and return its uuid."""
+        import umsgpack
+
+        index_type, index_code = (
+            ("Uint16Array", 0x14) if self.faces.dtype == np.uint16 else ("Uint32Array", 0x16)
+        )
+        lowered = {
+            "uuid": self.uuid,
+            "type": "BufferGeometry",
+            "data": {
+                "attributes": {
+                    "position": {
+                        "itemSize": 3, "type": "Float32Array", "normalized": False,
+                        "array": umsgpack.Ext(0x17, self.vertices.tobytes()),
+                    },
+                },
+                "index": {
+                    "itemSize": 1, "type": index_type, "normalized": False,
+                    "array": umsgpack.Ext(index_code, self.faces.tobytes()),
+                },
+            },
+        }
+        object_data.setdefault("geometries", []).append(lowered)
+        return self.uuid
+
+
+def _cluster_vertices(
+    vertices: np.ndarray, faces: np.ndarray, cell: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """A mesh simplified by vertex clustering: vertices (v, 3) [m] and triangles (f, 3).
+
+    The vertices in each cube of side ``cell`` [m] of a grid are merged into their mean;
+    triangles that collapse (two corners in one cube) or repeat are dropped, and so are unused
+    vertices. Detail smaller than a cell is lost; the shape is kept to about a cell.
+    ``cell <= 0`` only drops degenerate and repeated triangles and unused vertices.
+    """
+    vertices = np.asarray(vertices, dtype=float)
+    faces = np.asarray(faces, dtype=np.int64).reshape(-1, 3)
+    if cell > 0 and len(vertices):
+        keys = np.floor((vertices - vertices.min(axis=0)) / cell).astype(np.int64)
+        _, cluster, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+        cluster = cluster.ravel()
+        merged = np.zeros((len(counts), 3))
+        np.add.at(merged, cluster, vertices)
+        vertices = merged / counts[:, None]
+        faces = cluster[faces]
+    a, b, c = faces.T
+    faces = faces[(a != b) & (b != c) & (a != c)]
+    # The same triangle with the same orientation once (the reverse is a back face: kept).
+    first = np.argmin(faces, axis=1)[:, None]
+    faces = np.take_along_axis(faces, (first + np.arange(3)) % 3, axis=1)
+    faces = np.unique(faces, axis=0)
+    used, index = np.unique(faces, return_inverse=True)
+    return vertices[used], index.reshape(-1, 3)
+
+
+def _floats(element: ET.Element | None) -> np.ndarray:
+    return np.array((element.text or "").split() if element is not None else [], dtype=float)
+
+
+def _dae_transform(node: ET.Element) -> np.ndarray:
+    """The 4x4 transform of a Collada ``<node>`` from its transform elements, in order."""
+    T = np.eye(4)
+    for child in node:
+        tag, values = _local_tag(child), _floats(child)
+        if tag == "matrix" and values.size == 16:
+            T = T @ values.reshape(4, 4)
+        elif tag == "translate" and values.size == 3:
+            T = T @ _translation(values)
+        elif tag == "scale" and values.size == 3:
+            T = T @ np.diag(np.append(values, 1.0))
+        elif tag == "rotate" and values.size == 4:
+            axis, angle = values[:3], math.radians(values[3])
+            if np.linalg.norm(axis) > 0:
+                R = np.eye(4)
+                R[:3, :3] = pin.AngleAxis(angle, axis / np.linalg.norm(axis)).matrix()
+                T = T @ R
+    return T
+
+
+def _dae_effect_color(effect: ET.Element) -> tuple[int, float] | None:
+    """Diffuse colour and opacity of a Collada effect; None if it is textured."""
+    for shading in (e for e in effect.iter() if _local_tag(e) in ("phong", "blinn", "lambert",
+                                                                     "constant")):
+        for slot in ("diffuse", "emission"):
+            channel = next((c for c in shading if _local_tag(c) == slot), None)
+            if channel is None:
+                continue
+            if any(_local_tag(c) == "texture" for c in channel):
+                return None
+            rgba = _floats(next((c for c in channel if _local_tag(c) == "color"), None))
+            if rgba.size >= 3:
+                rgba = np.clip(rgba, 0.0, 1.0)
+                return _color_int(rgba[:3], "color"), float(rgba[3]) if rgba.size > 3 else 1.0
+    return 0xB3B3B3, 1.0
+
+
+def _dae_mesh_parts(text: str) -> list[_MeshPart] | None:
+    """The triangles of a Collada file grouped by colour, in the file's frame [m].
+
+    Reads the visual scene (node transforms, ``<instance_node>``, the ``<unit>``), the
+    geometries' positions and their ``<triangles>``/``<polylist>`` (polygons as fans) and each
+    material's diffuse colour. Returns None for what it does not read (textures, other
+    primitives, no scene): the caller then embeds the file as it is.
+    """
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError:
+        return None
+    ids = {e.get("id"): e for e in root.iter() if e.get("id")}
+
+    def target(url: str | None) -> ET.Element | None:
+        return ids.get((url or "")[1:]) if (url or "").startswith("#") else None
+
+    unit = next((e for e in root.iter() if _local_tag(e) == "unit"), None)
+    meter = float(unit.get("meter", "1")) if unit is not None else 1.0
+    scene = next((e for e in root.iter() if _local_tag(e) == "instance_visual_scene"), None)
+    visual = target(scene.get("url")) if scene is not None else None
+    if visual is None:
+        return None
+    groups: dict[tuple[int, float], tuple[list[np.ndarray], list[np.ndarray]]] = {}
+    count = 0
+
+    def add_geometry(instance: ET.Element, T: np.ndarray) -> bool:
+        nonlocal count
+        geometry = target(instance.get("url"))
+        mesh = next((c for c in geometry if _local_tag(c) == "mesh"), None) if geometry else None
+        if mesh is None:
+            return False
+        bound = {
+            m.get("symbol"): target(m.get("target"))
+            for m in instance.iter() if _local_tag(m) == "instance_material"
+        }
+        for prim in mesh:
+            tag = _local_tag(prim)
+            if tag in ("source", "vertices", "extra", "lines", "linestrips"):
+                continue  # no surface (line primitives are not drawn)
+            if tag not in ("triangles", "polylist"):
+                return False
+            inputs = [c for c in prim if _local_tag(c) == "input"]
+            vertex = next((i for i in inputs if i.get("semantic") == "VERTEX"), None)
+            vertices = target(vertex.get("source")) if vertex is not None else None
+            position = next(
+                (i for i in vertices or () if i.get("semantic") == "POSITION"), None
+            )
+            source = target(position.get("source")) if position is not None else None
+            if source is None:
+                return False
+            points = _floats(next((c for c in source if _local_tag(c) == "float_array"), None))
+            points = points[: points.size // 3 * 3].reshape(-1, 3)
+            stride = 1 + max(int(i.get("offset", "0")) for i in inputs)
+            p_element = next((c for c in prim if _local_tag(c) == "p"), None)
+            p = np.array((p_element.text or "").split() if p_element is not None else [],
+                         dtype=np.int64)
+            table = p[: p.size // stride * stride].reshape(-1, stride)
+            offset = int(vertex.get("offset", "0")) if vertex is not None else 0
+            corners = table[:, offset]
+            if tag == "polylist":
+                sizes = _floats(next((c for c in prim if _local_tag(c) == "vcount"), None))
+                sizes = sizes.astype(np.int64)
+                if sizes.sum() != len(corners) or np.any(sizes < 3):
+                    return False
+                starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+                fan = [np.column_stack([starts, starts + k, starts + k + 1])[sizes > k + 1]
+                       for k in range(1, int(sizes.max()) - 1)]
+                faces = corners[np.concatenate(fan)] if fan else np.zeros((0, 3), np.int64)
+            else:
+                faces = corners[: len(corners) // 3 * 3].reshape(-1, 3)
+            if len(faces) == 0:
+                continue
+            if faces.max() >= len(points) or faces.min() < 0:
+                return False
+            material = bound.get(prim.get("material")) or ids.get(prim.get("material", ""))
+            effect = None
+            if material is not None:
+                instance_effect = next(
+                    (c for c in material if _local_tag(c) == "instance_effect"), None
+                )
+                effect = target(instance_effect.get("url")) if instance_effect is not None else None
+            color = _dae_effect_color(effect) if effect is not None else (0xB3B3B3, 1.0)
+            if color is None:
+                return False
+            world = points @ T[:3, :3].T + T[:3, 3]
+            verts, tris = groups.setdefault(color, ([], []))
+            tris.append(faces + sum(len(v) for v in verts))
+            verts.append(world)
+            count += len(faces)
+        return True
+
+    def walk(node: ET.Element, T: np.ndarray, depth: int) -> bool:
+        if depth > 32:  # a cycle of instance_node references
+            return False
+        for child in node:
+            tag = _local_tag(child)
+            if tag == "node":
+                if not walk(child, T @ _dae_transform(child), depth + 1):
+                    return False
+            elif tag == "instance_node":
+                ref = target(child.get("url"))
+                if ref is None or not walk(ref, T @ _dae_transform(ref), depth + 1):
+                    return False
+            elif tag == "instance_geometry" and not add_geometry(child, T):
+                return False
+        return True
+
+    if not walk(visual, np.diag([meter, meter, meter, 1.0]), 0) or count == 0:
+        return None
+    return [
+        _MeshPart(np.vstack(verts), np.vstack(tris), color, opacity)
+        for (color, opacity), (verts, tris) in groups.items()
+    ]
+
+
+def _bvh_triangles(geom: pin.GeometryObject) -> tuple[np.ndarray, np.ndarray] | None:
+    """The mesh Pinocchio loaded for a visual (URDF scale applied), or None."""
+    shape = geom.geometry
+    if not type(shape).__name__.startswith("BVHModel") or shape.num_tris == 0:
+        return None
+    vertices = np.asarray(shape.vertices(), dtype=float)
+    tris = [shape.tri_indices(i) for i in range(shape.num_tris)]
+    return vertices, np.array([[tri[0], tri[1], tri[2]] for tri in tris], dtype=np.int64)
+
+
+def _mesh_parts(geom: pin.GeometryObject, cell: float) -> list[_MeshPart] | None:
+    """A mesh visual as simplified triangles per colour, or None to embed the file as it is.
+
+    A Collada file without a URDF material keeps its materials' colours (read by
+    :func:`_dae_mesh_parts`, and used only if its shape matches the mesh Pinocchio loaded);
+    every other mesh is drawn in the URDF colour from the triangles Pinocchio loaded. Each part
+    is simplified by :func:`_cluster_vertices` with cubes of side ``cell`` [m].
+    """
+    bvh = _bvh_triangles(geom)
+    if bvh is None:
+        return None
+    rgba = np.clip(np.asarray(geom.meshColor, dtype=float), 0, 1)
+    parts = [_MeshPart(bvh[0], bvh[1], _color_int(rgba[:3], "meshColor"), float(rgba[3]))]
+    if _mesh_suffix(geom) == ".dae" and not geom.overrideMaterial:
+        text = Path(geom.meshPath).read_text(encoding="utf-8", errors="replace")
+        read = _dae_mesh_parts(text)
+        if read is None:
+            return None  # textures or primitives not read here: the viewer's loader draws them
+        scale = np.asarray(geom.meshScale, dtype=float)
+        read = [_MeshPart(p.vertices * scale, p.faces, p.color, p.opacity) for p in read]
+        lo = np.min([p.vertices.min(axis=0) for p in read], axis=0)
+        hi = np.max([p.vertices.max(axis=0) for p in read], axis=0)
+        size = float(np.linalg.norm(bvh[0].max(axis=0) - bvh[0].min(axis=0)))
+        tol = 1e-3 * size + 1e-9
+        if np.allclose(lo, bvh[0].min(axis=0), atol=tol) and np.allclose(
+            hi, bvh[0].max(axis=0), atol=tol
+        ):
+            parts = read
+        # else: a file this reader misplaces (an up axis Pinocchio applied, say): one colour.
+    out = []
+    for part in parts:
+        vertices, faces = _cluster_vertices(part.vertices, part.faces, cell)
+        if len(faces):
+            out.append(_MeshPart(vertices, faces, part.color, part.opacity))
+    return out or None
+
+
 def _rotation_x(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     T = np.eye(4)
@@ -921,10 +1293,14 @@ def _rotation_x(angle: float) -> np.ndarray:
     return T
 
 
-def _visual_object(geom: pin.GeometryObject, mc: Any) -> tuple[Any, np.ndarray] | None:
+def _visual_object(
+    geom: pin.GeometryObject, mc: Any, cell: float = 0.0
+) -> tuple[Any, np.ndarray] | None:
     """The meshcat object for one visual and its intrinsic transform (4, 4), or None if unsupported.
 
-    Returns ``(("dae", path, text), T)`` for a Collada file drawn with its own materials.
+    A mesh file is drawn as a list of flat-shaded meshes, one per colour, simplified with cubes
+    of side ``cell`` [m] (see :func:`_mesh_parts`). Returns ``(("dae", path, text), T)`` for a
+    textured Collada file, drawn by the viewer's loader with its own materials.
     """
     mg = mc.geometry
     rgba = np.clip(np.asarray(geom.meshColor, dtype=float), 0, 1)
@@ -933,6 +1309,17 @@ def _visual_object(geom: pin.GeometryObject, mc: Any) -> tuple[Any, np.ndarray] 
         color=_color_int(rgba[:3], "meshColor"), opacity=opacity, transparent=opacity < 1
     )
     suffix = _mesh_suffix(geom)
+    parts = _mesh_parts(geom, cell) if suffix else None
+    if parts:
+        meshes = [
+            mg.Mesh(
+                _IndexedMeshGeometry(part.vertices, part.faces),
+                mg.MeshPhongMaterial(color=part.color, opacity=part.opacity,
+                                     transparent=part.opacity < 1, flatShading=True),
+            )
+            for part in parts
+        ]
+        return meshes, np.eye(4)
     if suffix:
         path = Path(geom.meshPath)
         scale = np.diag(np.append(np.asarray(geom.meshScale, dtype=float), 1.0))
@@ -1027,6 +1414,91 @@ def _dashes(points: np.ndarray, period: float, max_points: int) -> np.ndarray:
     return np.column_stack([np.interp(s, arc[keep], points[keep, k]) for k in range(3)])
 
 
+def _resample(points: np.ndarray, spacing: float, max_points: int) -> np.ndarray:
+    """Points (p, 3) [m] along a polyline about ``spacing`` apart (fewer if it is long)."""
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    length = float(arc[-1])
+    if length < 0.5 * spacing:
+        return points[:1]
+    n = min(max_points, math.ceil(length / spacing)) + 1
+    s = np.linspace(0.0, length, n)
+    keep = np.concatenate([[True], seg > 0])
+    return np.column_stack([np.interp(s, arc[keep], points[keep, k]) for k in range(3)])
+
+
+def _tube(points: np.ndarray, radius: float, sides: int = 12) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (v, 3) [m] and triangles (f, 3) of an open tube around a polyline (p >= 2)."""
+    tangents = np.gradient(points, axis=0)
+    tangents /= np.maximum(np.linalg.norm(tangents, axis=1, keepdims=True), 1e-12)
+    normal = _plane_basis(tangents[0])[0]
+    rings = []
+    a = np.linspace(0.0, 2 * math.pi, sides, endpoint=False)
+    for p, t in zip(points, tangents):
+        # Parallel transport: the ring turns with the path, not about it.
+        normal = normal - (normal @ t) * t
+        length = float(np.linalg.norm(normal))
+        normal = normal / length if length > 1e-9 else _plane_basis(t)[0]
+        binormal = np.cross(t, normal)
+        rings.append(p + radius * (np.cos(a)[:, None] * normal + np.sin(a)[:, None] * binormal))
+    return np.vstack(rings), _ring_strip(len(points), sides)
+
+
+def _ring_strip(rings: int, n: int) -> np.ndarray:
+    """Triangles (f, 3) joining consecutive rings of ``n`` vertices each, stored ring by ring."""
+    i = np.arange(rings - 1)[:, None] * n
+    k = np.arange(n)[None, :]
+    a0, a1 = (i + k).ravel(), (i + (k + 1) % n).ravel()
+    b0, b1 = a0 + n, a1 + n
+    return np.vstack([np.column_stack([a0, b0, a1]), np.column_stack([a1, b0, b1])])
+
+
+def _ball(center: np.ndarray, radius: float, n: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (v, 3) [m] and triangles (f, 3) of a sphere (n meridians, n / 2 + 1 rings)."""
+    lat = np.linspace(0.0, math.pi, n // 2 + 1)
+    lon = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    ring = np.stack([np.outer(np.sin(lat), np.cos(lon)), np.outer(np.sin(lat), np.sin(lon)),
+                     np.outer(np.cos(lat), np.ones(n))], axis=-1).reshape(-1, 3)
+    return center + radius * ring, _ring_strip(len(lat), n)
+
+
+def _merged(meshes: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    """One mesh (vertices (v, 3), triangles (f, 3)) from several."""
+    offsets = np.cumsum([0] + [len(v) for v, _ in meshes])
+    return (np.vstack([v for v, _ in meshes]),
+            np.vstack([f + o for (_, f), o in zip(meshes, offsets)]))
+
+
+#: A trace's tube is resampled to points this many radii apart, at most this many per trace.
+_TRACE_SPACING = 1.0
+_TRACE_POINTS = 2000
+
+
+def _draw_trace(node: Any, mg: Any, trace: RegionTrace) -> None:
+    """A :class:`RegionTrace`: one translucent mesh for its stretches, one opaque for its marks."""
+    r = trace.radius
+    total = sum(float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in trace.paths)
+    spacing = max(_TRACE_SPACING * r, total / _TRACE_POINTS)
+    pieces = []
+    for path in trace.paths:
+        pts = _resample(path, spacing, _TRACE_POINTS)
+        pieces.append(_tube(pts, r) if len(pts) >= 2 else _ball(pts[0], r))
+    color = _color_int(trace.color, "color")
+    if pieces:
+        fill = {"color": color, "opacity": trace.opacity, "transparent": True,
+                "depthWrite": False}
+        vertices, faces = _merged(pieces)
+        node["band"].set_object(
+            mg.Mesh(_IndexedMeshGeometry(vertices, faces), mg.MeshLambertMaterial(**fill))
+        )
+    if len(trace.marks):
+        vertices, faces = _merged([_ball(m, 2 * r, 16) for m in trace.marks])
+        node["marks"].set_object(
+            mg.Mesh(_IndexedMeshGeometry(vertices, faces),
+                    mg.MeshPhongMaterial(color=_shade(color, 0.8)))
+        )
+
+
 def _translation(v: np.ndarray) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = v
@@ -1041,7 +1513,7 @@ def _draw_scene(
     links: list[_LinkTrack],
     actual: np.ndarray | None,
     desired: np.ndarray | None,
-    regions: list[RegionShape],
+    regions: list[RegionShape | RegionTrace],
     framing: _Framing,
     planar: bool,
 ) -> None:
@@ -1060,13 +1532,17 @@ def _draw_scene(
         for link in links
     }
     dae_cache: dict[Path, dict[str, str]] = {}
+    cell = _MESH_CELL * float(np.linalg.norm(framing.hi - framing.lo))
     for geom in geom_model.geometryObjects:
-        made = _visual_object(geom, mc)
+        made = _visual_object(geom, mc, cell)
         if made is None:
             continue
         obj, intrinsic = made
         node = root["robot"][link_name[geom.parentJoint]][_node_name(geom.name)]
-        if isinstance(obj, tuple):
+        if isinstance(obj, list):
+            for k, part in enumerate(obj):
+                node[f"part_{k}"].set_object(part)
+        elif isinstance(obj, tuple):
             _, dae_path, text = obj
             if dae_path not in dae_cache:
                 dae_cache[dae_path] = _dae_resources(dae_path, text)
@@ -1079,11 +1555,15 @@ def _draw_scene(
 
     # Paths.
     scale = float(np.linalg.norm(camera))
-    if actual is not None:
+    if actual is not None and len(actual) >= 2:
         pts = _thin(actual, MAX_PATH_POINTS).T.astype(np.float32)
         root["paths"]["actual"].set_object(
             mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=ACTUAL_PATH_COLOR))
         )
+    elif actual is not None:  # a run of one sample: mark where the tool was
+        node = root["paths"]["actual"]
+        node.set_object(mg.Sphere(scale / 300), mg.MeshBasicMaterial(color=ACTUAL_PATH_COLOR))
+        node.set_transform(_translation(actual[0]))
     if desired is not None:
         dashes = _dashes(_thin(desired, 20 * MAX_PATH_POINTS), scale / 120, MAX_PATH_POINTS)
         node = root["paths"]["desired"]
@@ -1108,6 +1588,9 @@ def _draw_scene(
             name = f"{name}_{k}"
         used.add(name)
         node = root["regions"][name]
+        if isinstance(region, RegionTrace):
+            _draw_trace(node, mg, region)
+            continue
         c = np.array(region.center)
         color = _color_int(region.color, "color")
         line = mg.LineBasicMaterial(color=_shade(color, 0.7))
@@ -1181,7 +1664,11 @@ def _css_color(color: int) -> str:
 
 
 def _finish_page(
-    page: str, title: str, has_actual: bool, has_desired: bool, regions: list[RegionShape]
+    page: str,
+    title: str,
+    has_actual: bool,
+    has_desired: bool,
+    regions: list[RegionShape | RegionTrace],
 ) -> str:
     """Set the page title and add a legend overlay (plain HTML, nothing fetched)."""
     esc = html.escape(title)
