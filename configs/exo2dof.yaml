@@ -31,7 +31,8 @@ presets:
       N: 2
       normalized: true     # f = b²/d² − 1 instead of 1/d² − 1/b²: same region, push 1/b² smaller
       alpha_s: 2.0         # paper 0.25; with the normalised f and the cap below, a firm push
-      push_max: 6.0        # [rad/s] cap on the push: the raw gradient grows like d⁻⁵
+      push_max: 4.0        # [rad/s] cap on the push (the raw gradient grows like d⁻⁵): leaves
+                           # the start region in 66 ms, commanding at most ≈ 45 N·m
       push_margin: 0.05    # the push reaches 1.05 b, so the arm settles outside the region
       tuning: region       # β/η from normalised distance and approach rate (Tables I/II's
                            # semantics; the printed q2 sets are too coarse inside a 0.26 rad region)

@@ -41,6 +41,8 @@ __all__ = [
     "load_config",
     "load_scenario",
     "scenario_from_dict",
+    "scenario_to_dict",
+    "validate_scenario",
 ]
 
 INF = math.inf
@@ -506,6 +508,15 @@ def _to_dict(obj: Any) -> Any:
     if isinstance(obj, tuple):
         return list(obj)
     return obj
+
+
+def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
+    """``scenario`` checked like a file's (after ``dataclasses.replace``, which checks nothing).
+
+    Raises:
+        ConfigError: A value is out of its range or of the wrong kind.
+    """
+    return scenario_from_dict(_to_dict(scenario), where)
 
 
 def scenario_to_dict(scenario: Scenario) -> dict:

@@ -799,6 +799,11 @@ class Robot:
             return self._position_selection @ p
         return self._scaled_selection @ np.concatenate([p, pin.log3(R)])
 
+    def base_point(self) -> np.ndarray:
+        """World position [m] of the first joint: the origin a reach is measured from."""
+        pin.forwardKinematics(self.model, self.data, self.q_home)
+        return self.data.oMi[1].translation.copy()
+
     def frame_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Task frame position [m] (3,) and rotation (3, 3) in the world at ``q``."""
         pin.framesForwardKinematics(self.model, self.data, q)

@@ -27,6 +27,7 @@ from elregion.config import (
     TaskSpaceParams,
     per_joint,
     scenario_to_dict,
+    validate_scenario,
 )
 from elregion.controllers import make_controller
 from elregion.controllers.base import Controller
@@ -205,6 +206,8 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
     Raises:
         ElregionError subclasses for a bad robot, trajectory, q0 or parameter.
     """
+    # Validated again: a Scenario changed with dataclasses.replace skipped the checks.
+    scenario = validate_scenario(scenario)
     robot = robot if robot is not None else load_robot(scenario)
     report = singular_sets(robot, scenario)
     rp: RegionParams = scenario.regions

@@ -324,7 +324,7 @@ def _classify(robot: Robot, q: np.ndarray) -> tuple[str, str]:
     tol = 1e-6 * (1.0 + float(np.linalg.norm(Hu, 2)))
     pos_rows = robot.task.position_rows
     u_p = robot.task.selection[pos_rows, :3].T @ u[pos_rows]  # translation part, world frame
-    outward = float(u_p @ (robot.frame_pose(q)[0] - _base_point(robot)))
+    outward = float(u_p @ (robot.frame_pose(q)[0] - robot.base_point()))
     if np.linalg.norm(u_p) < 0.2 or abs(outward) < 1e-9:
         return "internal", "none"
     if outward < 0:
@@ -334,14 +334,6 @@ def _classify(robot: Robot, q: np.ndarray) -> tuple[str, str]:
     if np.all(eig >= -tol) and eig.max() > tol:
         return "internal", "inner"
     return "internal", "none"
-
-
-def _base_point(robot: Robot) -> np.ndarray:
-    """World position of the first joint (the origin the reach is measured from)."""
-    import pinocchio as pin
-
-    pin.forwardKinematics(robot.model, robot.data, robot.q_home)
-    return robot.data.oMi[1].translation.copy()
 
 
 def _wrapped_diff(a: np.ndarray, b: np.ndarray, revolute: np.ndarray) -> np.ndarray:
@@ -535,7 +527,7 @@ def _points_on_value_set(
 
 def _reach(robot: Robot, rng: np.random.Generator, count: int = 64) -> float:
     pts = rng.uniform(robot.sample_lower, robot.sample_upper, size=(count, robot.n))
-    base = _base_point(robot)
+    base = robot.base_point()
     return max(float(np.linalg.norm(robot.frame_pose(q)[0] - base)) for q in pts)
 
 

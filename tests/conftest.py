@@ -13,6 +13,19 @@ ROOT = Path(__file__).resolve().parents[1]
 EXO_URDF = ROOT / "robots" / "exo2dof" / "exo2dof.urdf"
 
 
+# A scenario that diverges within milliseconds: no push cap, no saturation, unbounded gains.
+BOOM = """
+robot: exo2dof
+duration: 2.0
+q0: [-0.5, 0.0005]
+trajectory: {kind: paper51}
+regions: {normalized: false, push_max: .inf, push_margin: 0.0, alpha_s: 1000.0}
+task_space: {pull_max: .inf}
+afrbc: {K2: [1.5, 1.2], feedforward: fuzzy, theta_max: .inf}
+plant: {torque_limit: 1.0e+30}
+"""
+
+
 def planar_urdf(
     lengths: list[float],
     *,

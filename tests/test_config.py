@@ -128,3 +128,14 @@ def test_scenario_round_trips_through_plain_data() -> None:
     data = scenario_to_dict(s)
     assert data["regions"]["push_max"] == "inf"
     assert scenario_from_dict(data) == s
+
+
+def test_build_validates_a_replaced_scenario() -> None:
+    # dataclasses.replace bypasses the checks of a file; build() makes them again.
+    import dataclasses
+
+    from elregion.sim import build
+
+    s, _ = load_scenario(None)
+    with pytest.raises(ConfigError, match="dt"):
+        build(dataclasses.replace(s, dt=-1.0))

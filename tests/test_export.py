@@ -21,6 +21,7 @@ from elregion.sim import build, simulate
 from elregion.viz import export
 from elregion.viz.export import APPROACH_RHO, export_result_html, region_shapes
 from elregion.viz.meshcat_html import RegionShape, RegionTrace, export_html
+from tests.conftest import BOOM
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE_BUDGET = 5_000_000  # [bytes] for a 20 s run (issue 7)
@@ -179,17 +180,6 @@ def test_a_run_of_one_sample_is_exported(exo_run, tmp_path) -> None:
     )
 
 
-# The diverging scenario of test_reliability.py: no push, no saturation, unbounded gains.
-BOOM = """
-robot: exo2dof
-duration: 2.0
-q0: [-0.5, 0.0005]
-trajectory: {kind: paper51}
-regions: {normalized: false, push_max: .inf, push_margin: 0.0, alpha_s: 1000.0}
-task_space: {pull_max: .inf}
-afrbc: {K2: [1.5, 1.2], feedforward: fuzzy, theta_max: .inf}
-plant: {torque_limit: 1.0e+30}
-"""
 
 
 def test_a_run_diverging_at_once_writes_its_html_and_exits_3(tmp_path) -> None:

@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 
 from elregion import Robot
 from elregion.singularity import find_singular_sets, make_regions
-from tests.conftest import EXO_URDF, planar_urdf
+from tests.conftest import BOOM, EXO_URDF, planar_urdf
 from tests.test_cli import assert_bad_input, run
 
 # ----------------------------------------------------------------------------- bad input
@@ -123,16 +123,6 @@ def test_urdf_api_errors_are_typed() -> None:
 
 
 # ----------------------------------------------------------------------------- numerical guards
-BOOM = """
-robot: exo2dof
-duration: 2.0
-q0: [-0.5, 0.0005]
-trajectory: {kind: paper51}
-regions: {normalized: false, push_max: .inf, push_margin: 0.0, alpha_s: 1000.0}
-task_space: {pull_max: .inf}
-afrbc: {K2: [1.5, 1.2], feedforward: fuzzy, theta_max: .inf}
-plant: {torque_limit: 1.0e+30}
-"""
 
 
 def test_a_diverging_run_exits_3_and_keeps_its_results(tmp_path) -> None:

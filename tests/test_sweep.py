@@ -33,6 +33,7 @@ from elregion.sweep import (
     summarise,
     write_sweep_csv,
 )
+from tests.conftest import BOOM
 
 distributed = pytest.importorskip("distributed")
 
@@ -263,15 +264,6 @@ def test_seed_counts_with_one_sample_and_rows_keep_their_identity(client, tmp_pa
     assert without_run_time(resumed.rows) == without_run_time(runs[5])
 
 
-BOOM = """
-robot: exo2dof
-q0: [-0.5, 0.0005]
-trajectory: {kind: paper51}
-regions: {normalized: false, push_max: .inf, push_margin: 0.0, alpha_s: 1000.0}
-task_space: {pull_max: .inf}
-afrbc: {K2: [1.5, 1.2], feedforward: fuzzy, theta_max: .inf}
-plant: {torque_limit: 1.0e+30}
-"""
 
 
 def test_diverged_row_has_its_time_and_error(client, tmp_path) -> None:

@@ -38,13 +38,6 @@ _TRACE_RADIUS = 0.012  # tube radius, as a fraction of the robot's reach
 _LABEL_CHARS = 72  # a set's description is cut to this length in the legend
 
 
-def _base_point(robot) -> np.ndarray:
-    import pinocchio as pin
-
-    pin.forwardKinematics(robot.model, robot.data, robot.q_home)
-    return robot.data.oMi[1].translation.copy()
-
-
 def region_shapes(setup: Setup, result: SimulationResult | None = None, samples: int = 600,
                   seed: int = 0) -> list:
     """Task-space drawings of the setup's singular regions (see the module docstring).
@@ -64,7 +57,7 @@ def region_shapes(setup: Setup, result: SimulationResult | None = None, samples:
 
     robot = setup.robot
     rng = np.random.default_rng(seed)
-    base = _base_point(robot)
+    base = robot.base_point()
     axes = robot.task.selection[robot.task.position_rows, :3]
     normal = np.cross(axes[0], axes[1]) if len(axes) == 2 else None
     reach_pts = rng.uniform(robot.sample_lower, robot.sample_upper, size=(200, robot.n))
