@@ -1,7 +1,7 @@
 # UR5 (example-robot-data, 6 DoF) driven towards its singular sets.
 #
 #   elregion simulate --config configs/ur5.yaml                  # default = stretch, pose task
-#   elregion simulate --config configs/ur5.yaml --preset elbow    # the same stretch, position task
+#   elregion simulate --config configs/ur5.yaml --preset elbow    # position task, elbow to 0.1 rad
 #   elregion simulate --config configs/ur5.yaml --preset elbow_pose
 #   elregion simulate --config configs/ur5.yaml --preset wrist   # the wrist through q5 = 0
 #   elregion compare  --config configs/ur5.yaml --controllers afrbc,dls,pinv

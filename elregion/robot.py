@@ -15,6 +15,7 @@ import contextlib
 import copy
 import os
 import tempfile
+import threading
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -191,6 +192,9 @@ def _build_model(path: Path, text: str) -> pin.Model:
                         + (f" (urdfdom: {said})" if said else "")) from error
 
 
+_STDERR_LOCK = threading.Lock()
+
+
 @contextlib.contextmanager
 def _captured_stderr():
     """Catch what C++ code (urdfdom) prints on file descriptor 2; yields a reader of its lines.
@@ -199,13 +203,25 @@ def _captured_stderr():
     the error message instead.
     """
     lines: list[str] = []
-    try:
-        saved = os.dup(2)
-    except OSError:  # no usable stderr: nothing to catch
+    # File descriptor 2 belongs to the whole process: redirect it from the main thread only,
+    # one capture at a time (other threads, e.g. Dask workers, parse with urdfdom's lines shown).
+    if threading.current_thread() is not threading.main_thread() or not _STDERR_LOCK.acquire(
+            blocking=False):
         yield lambda: lines
         return
-    with tempfile.TemporaryFile(mode="w+b") as sink:
-        os.dup2(sink.fileno(), 2)
+    try:
+        try:
+            saved = os.dup(2)
+        except OSError:  # no usable stderr: nothing to catch
+            yield lambda: lines
+            return
+        try:
+            sink = tempfile.TemporaryFile(mode="w+b")
+            os.dup2(sink.fileno(), 2)
+        except OSError:  # no temporary file: do without the capture
+            os.close(saved)
+            yield lambda: lines
+            return
         try:
             yield lambda: lines
         finally:
@@ -213,7 +229,10 @@ def _captured_stderr():
             os.close(saved)
             sink.seek(0)
             text = sink.read().decode("utf-8", "replace")
+            sink.close()
             lines.extend(ln.strip() for ln in text.splitlines() if ln.strip())
+    finally:
+        _STDERR_LOCK.release()
 
 
 def _numbers(path: Path, elem: ET.Element | None, attr: str, count: int,

@@ -589,6 +589,11 @@ def read_sweep_csv(path: str | os.PathLike[str], definition: SweepDefinition
     if not first.startswith(_HEADER_TAG):
         raise InvalidOutputPath(f"--out {p} exists and is not an elregion sweep CSV; not "
                                 "overwriting it (choose another --out or remove it)")
+    version = re.search(r" v(\d+);", first)
+    if version and int(version.group(1)) != FORMAT_VERSION:
+        raise InvalidOutputPath(f"--out {p} is a sweep CSV of format v{version.group(1)} (an "
+                                f"older elregion); this one writes v{FORMAT_VERSION} and cannot "
+                                "resume it: choose another --out or remove it to start over")
     found = re.search(r"fingerprint ([0-9a-f]+)", first)
     mine = definition.fingerprint()
     if not found or found.group(1) != mine:

@@ -70,7 +70,7 @@ def ur5_wrist_run():
 # ----------------------------------------------------------------------------- planar robot
 def test_exo_regions_are_the_workspace_boundary_bands(exo_run) -> None:
     setup, result = exo_run
-    outer, inner = region_shapes(setup, result)
+    outer, inner = region_shapes(setup, result=result)
     assert all(isinstance(s, RegionShape) for s in (outer, inner))
     for band in (outer, inner):
         assert band.center == (0.0, 0.0, 0.0)  # the shoulder
@@ -108,7 +108,7 @@ def test_exo_page_draws_both_bands_both_paths_and_the_whole_run(exo_run, tmp_pat
 # ----------------------------------------------------------------------------- 3-D robot
 def test_ur5_regions_are_drawn_where_the_run_met_them(ur5_wrist_run) -> None:
     setup, result = ur5_wrist_run
-    traces = region_shapes(setup, result)
+    traces = region_shapes(setup, result=result)
     assert traces and all(isinstance(t, RegionTrace) for t in traces)
     drawn = {t.label.partition(" (")[0]: t for t in traces}
     closest = result.rho.min(axis=0)
@@ -131,7 +131,7 @@ def test_a_region_only_approached_is_marked_not_traced(ur5_wrist_run) -> None:
     setup, result = ur5_wrist_run
     rho = np.full_like(result.rho, 5.0)
     rho[:, 0] = np.linspace(3.0, 1.5, len(rho))  # comes to 1.5 b of the first set, at the end
-    (trace,) = region_shapes(setup, dataclasses.replace(result, rho=rho))
+    (trace,) = region_shapes(setup, result=dataclasses.replace(result, rho=rho))
     assert trace.paths == () and trace.label.endswith("(closest ρ = 1.50)")
     np.testing.assert_array_equal(trace.marks, result.p[[-1]])
 

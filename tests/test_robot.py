@@ -365,3 +365,27 @@ def test_one_joint_robots(write_urdf) -> None:
         pendulum.require_task_rank()
     with pytest.raises(elregion.InvalidParameter, match="n >= m"):
         find_singular_sets(pendulum)
+
+
+def test_loading_in_threads_leaves_stderr_alone() -> None:
+    # The urdfdom capture redirects fd 2, which the whole process shares: only the main thread
+    # may do it, so threads (Dask workers, notebooks) loading robots cannot swap stderr away.
+    # In a child process, since pytest's own capture of fd 2 hides the swap.
+    import subprocess
+    import sys
+
+    code = (
+        "import os\n"
+        "from concurrent.futures import ThreadPoolExecutor\n"
+        "from elregion.robot import Robot\n"
+        "before = os.fstat(2)\n"
+        "with ThreadPoolExecutor(4) as pool:\n"
+        "    robots = list(pool.map(lambda _: Robot.from_name('ur5'), range(40)))\n"
+        "after = os.fstat(2)\n"
+        "assert all(r.n == 6 for r in robots)\n"
+        "print((after.st_dev, after.st_ino) == (before.st_dev, before.st_ino))\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=300, cwd=EXO_URDF.parents[2])
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "True"

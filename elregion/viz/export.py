@@ -38,8 +38,8 @@ _TRACE_RADIUS = 0.012  # tube radius, as a fraction of the robot's reach
 _LABEL_CHARS = 72  # a set's description is cut to this length in the legend
 
 
-def region_shapes(setup: Setup, result: SimulationResult | None = None, samples: int = 600,
-                  seed: int = 0) -> list:
+def region_shapes(setup: Setup, samples: int = 600, seed: int = 0, *,
+                  result: SimulationResult | None = None) -> list:
     """Task-space drawings of the setup's singular regions (see the module docstring).
 
     Args:
@@ -153,6 +153,6 @@ def export_result_html(setup: Setup, result: SimulationResult, path: str | os.Pa
     export_html(
         setup.robot, result.t, result.q, path,
         tool_path=finite(result.p), desired_path=finite(result.p_d),
-        regions=region_shapes(setup, result), fps=fps,
+        regions=region_shapes(setup, result=result), fps=fps,
         title=f"elregion · {result.robot} · {result.controller} · preset {result.preset}",
     )
