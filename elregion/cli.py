@@ -87,6 +87,7 @@ class _Progress:
         self.shown = False
 
     def __call__(self, k: int, total: int) -> None:
+        _Interrupts.check()
         if not self.enabled:
             return
         import time
@@ -415,8 +416,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Interrupts:
+    """Remember a Ctrl-C, so that a library which swallows KeyboardInterrupt cannot lose it.
+
+    Some imports guard themselves with ``except BaseException`` (trimesh, reached through
+    yourdfpy); a Ctrl-C that lands there would be ignored and the run would go on to exit 0.
+    The handler records it; the progress callback and the end of :func:`main` act on it.
+    """
+
+    seen = False
+
+    @classmethod
+    def handler(cls, signum, frame) -> None:  # noqa: ARG003 - the signal module's signature
+        cls.seen = True
+        raise KeyboardInterrupt
+
+    @classmethod
+    def check(cls) -> None:
+        if cls.seen:
+            raise KeyboardInterrupt
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code."""
+    import signal
+    import threading
+
+    _Interrupts.seen = False
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, _Interrupts.handler)
     try:
         parser = build_parser()  # imports NumPy and Pinocchio: Ctrl-C may come here
         args = parser.parse_args(argv)
@@ -424,7 +452,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("elregion: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
     try:
-        return int(args.func(args))
+        code = int(args.func(args))
+        _Interrupts.check()  # a Ctrl-C some library swallowed still ends as an interruption
+        return code
     except ElregionError as e:
         print(f"elregion {args.command}: error: {e}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -143,3 +143,27 @@ def test_missing_mesh_is_found_before_the_run(tmp_path) -> None:
                "--json", str(js))
     assert_bad_input(proc, "visual geometry", "package://nowhere/arm.stl")
     assert not html.exists() and not js.exists()
+
+
+def test_a_swallowed_ctrl_c_still_ends_as_interrupted(monkeypatch, capsys) -> None:
+    # Some imports guard themselves with `except BaseException` (trimesh through yourdfpy):
+    # a Ctrl-C landing there must not be lost and let the command exit 0.
+    import signal
+
+    from elregion import cli
+
+    def swallowing(args) -> int:
+        try:
+            signal.raise_signal(signal.SIGINT)
+        except BaseException:  # noqa: BLE001 - what such a library does
+            pass
+        return 0
+
+    previous = signal.getsignal(signal.SIGINT)
+    monkeypatch.setattr(cli, "_cmd_singularities", swallowing)
+    try:
+        assert main(["singularities"]) == cli.EXIT_INTERRUPTED
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        cli._Interrupts.seen = False
+    assert "interrupted" in capsys.readouterr().err
