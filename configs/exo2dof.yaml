@@ -53,9 +53,13 @@ presets:
       alpha1_eps: 0.1      # [(rad/s)²]: damps the correction where |A1| < 0.3 rad/s, where
                            # it is ill-conditioned (with 1e-3 a UR5 wrist chatters at 1 kHz)
       feedforward: nominal_fuzzy   # Pinocchio's (wrong) model + a fuzzy residual on q
-      approximator: per_joint
+      approximator: per_joint      # one 6-set basis per joint instead of 6^(2n) rules
       inputs: q
       sets: 6
+      alpha_dot: filtered          # α̇1 of (41) by a low-passed difference (paper: unstated)
+      alpha_dot_filter: 0.01       # [s] its time constant
+      tuning_filter: 0.02          # [s] low-pass of the tuned β/η, k_p, k_x: they depend on
+                                   # velocities and otherwise close a fast, chattering loop
 
   # The printed equations and gains (b_E = b_I = π/12, N = 2, α_s = 0.25, α_x = 0.2, Γ = 0.1,
   # K2 = [1.5, 1.2], Tables I/II on q2), so that their failure is visible. Only what cannot be
