@@ -1156,16 +1156,6 @@ example:
 """
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 0, got {value}")
-    return value
-
-
 def _spread(text: str) -> float:
     try:
         value = float(text)
@@ -1182,7 +1172,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     Returns:
         The sub-command's parser, with ``func=cmd_sweep``.
     """
-    from elregion.cli import _positive_int  # the CLI's own check, no cycle at import
+    from elregion.cli import whole_number  # the CLI's own check, no cycle at import
 
     p = subparsers.add_parser(
         "sweep", help="run a grid of settings x seeded samples on a Dask cluster",
@@ -1195,9 +1185,9 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="preset of the config file (default: 'default' when it has one)")
     p.add_argument("--param", action="append", required=True, metavar="NAME=VALUES",
                    help=PARAM_HELP)
-    p.add_argument("--samples", type=_positive_int, default=1, metavar="N",
+    p.add_argument("--samples", type=whole_number(1), default=1, metavar="N",
                    help="seeded runs per setting (default: 1)")
-    p.add_argument("--seed", type=_seed, default=None, metavar="N",
+    p.add_argument("--seed", type=whole_number(0), default=None, metavar="N",
                    help="sweep seed: each run's noise seed and start offset are drawn from it "
                         "and the run's sample index (see 'seeds' below); same seed, same rows. "
                         "Default: 0 with --samples > 1; with --samples 1 none, each setting "
@@ -1206,7 +1196,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
                    help="half-width of the uniform start offset per joint of a drawn run "
                         f"[rad] (default: {DEFAULT_Q0_SPREAD:g}; 0: start exactly at q0)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=_positive_int, metavar="K",
+    where.add_argument("--workers", type=whole_number(1), metavar="K",
                        help="worker processes of the local Dask cluster, one thread each "
                             "(default: the usable cores)")
     where.add_argument("--scheduler", metavar="ADDRESS",

@@ -420,6 +420,6 @@ class AFRBC(Controller):
         """Θ̂ ← clip(Θ̂ + dt·rate, −θ_max, θ_max)."""
         if rate is not None and self.theta is not None:
             theta = self.theta + dt * rate
-            if self._theta_peak >= self.p.theta_max or not np.isinf(self.p.theta_max):
+            if math.isfinite(self.p.theta_max):  # clipping at ±inf changes nothing
                 theta = np.minimum(np.maximum(theta, -self.p.theta_max), self.p.theta_max)
             self.theta = theta
