@@ -75,6 +75,10 @@ class RegionParams:
     push_margin: float = _f(0.05, "float", "the push acts out to (1 + margin)·b, so that an arm "
                             "pulled towards a target inside a region settles outside it rather "
                             "than on its boundary [-]", lo=0, hi=2.0)
+    side_band: float = _f(0.1, "float", "closer than ρ = side_band to a singular set the push "
+                          "keeps the side it pointed to at the previous sample: there the "
+                          "set's side is decided by measurement noise (0: always re-read) [-]",
+                          lo=0, hi=1.0)
     tuning: str = _f("region", "str", "fuzzy tuning of beta/eta: off, tables (Tables I/II on "
                      "q_j and its rate), region (normalised distance and approach rate)",
                      choices=("off", "tables", "region"))
@@ -159,6 +163,11 @@ class AFRBCParams:
                               "k_p, k_x [s] (0: none). They depend on velocities, so unfiltered "
                               "they close a fast, high-gain velocity loop that chatters at 1 kHz",
                               lo=0)
+    external_push: str = _f("null_space", "str", "redundant robots: the push of an external "
+                            "region acts in the task's null space like the internal regions' "
+                            "(null_space), or in the full joint space (full: no self-motion "
+                            "leaves the workspace boundary, so leaving gives up some tracking)",
+                            choices=("null_space", "full"))
     posture_gain: float = _f(2.0, "float", "null-space posture gain of redundant robots [1/s]",
                              lo=0)
     null_damping: float = _f(0.01, "float", "damping of the null-space projector [m]", lo=0,

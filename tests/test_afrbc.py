@@ -216,3 +216,38 @@ def test_paper_preset_runs_to_the_end_and_fails_visibly() -> None:
     assert len(r.t) == 5001 and not m["diverged"]
     assert m["max_abs_commanded_torque_nm"] > 1e4  # the raw barrier gradient (DESIGN §2)
     assert m["task_rmse_m"] > 0.05  # thrown out of the tracking region
+
+
+@pytest.mark.parametrize("side_band, flips", [(0.1, False), (0.0, True)])
+def test_push_keeps_its_side_where_noise_decides_it(side_band, flips) -> None:
+    # On the exoskeleton's external set q2 = 0 the side is sign(q2): a measurement 1e-6 rad to
+    # either side of the set. Within ρ < side_band the push keeps the side it had.
+    sc = Scenario(robot="exo2dof", regions=RegionParams(tuning="off", side_band=side_band))
+    ctrl = build(sc).controller
+    dq = np.zeros(2)
+    first = ctrl._joint_push(np.array([0.3, 1e-6]), dq)[0][1]
+    second = ctrl._joint_push(np.array([0.3, -1e-6]), dq)[0][1]
+    assert abs(first) > 0
+    assert second == pytest.approx(-first if flips else first, rel=1e-6)
+    # Farther out than side_band the side is read again from the measurement.
+    third = ctrl._joint_push(np.array([0.3, -0.5 * sc.regions.b_external]), dq)[0][1]
+    assert np.sign(third) == -np.sign(first)
+
+
+def test_measure_region_push_keeps_its_side_on_the_stretched_panda() -> None:
+    # The Panda's stretched set is a coupled one (σ_min has a kink there): two samples 1e-5 rad
+    # apart across it give opposite gradients, the push keeps the first one's direction.
+    sc, _ = load_scenario("configs/panda.yaml", "edge")
+    ctrl = build(sc).controller
+    region = ctrl.regions[0]
+    q = region.sets[0].q
+    offset = np.zeros(7)
+    offset[3] = 1e-3
+    normal = region.distance(q + offset)[1]
+    step = 1e-5 * normal / np.linalg.norm(normal)
+    g_plus, g_minus = region.distance(q + step)[1], region.distance(q - step)[1]
+    assert g_plus @ g_minus < 0
+    ctrl._joint_push(q + step, np.zeros(7))
+    kept = ctrl._side[0]
+    ctrl._joint_push(q - step, np.zeros(7))
+    assert ctrl._side[0] @ kept > 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from elregion.config import Scenario, load_scenario
@@ -23,7 +24,7 @@ def _run(config: str, preset: str, controller: str = "afrbc", duration: float = 
 
 @pytest.mark.parametrize("config, preset", [("ur5", "stretch"), ("ur5", "elbow"),
                                             ("ur5", "elbow_pose"), ("ur5", "wrist"),
-                                            ("panda", "reach")])
+                                            ("panda", "reach"), ("panda", "edge")])
 def test_scenarios_run_and_leave_their_regions(config, preset) -> None:
     setup, r = _run(config, preset)
     m = r.metrics()
@@ -58,6 +59,18 @@ def test_inverse_jacobian_blows_up_where_afrbc_does_not(preset) -> None:
         "min_singularity_measure"]
 
 
+def test_panda_started_stretched_blows_up_the_inverse_not_afrbc() -> None:
+    # edge starts on the stretched set of the tool position (σ_min ≈ 1e-5 m): the plain inverse
+    # commands tens of times the URDF effort limits, AFRBC and DLS stay within them.
+    ratios = {}
+    for name in ("pinv", "dls", "afrbc"):
+        setup, r = _run("panda", "edge", name, duration=0.3)
+        assert r.in_region[0] and r.s[0] < 1e-3
+        ratios[name] = float((abs(r.tau_cmd) / setup.robot.effort).max())
+    assert ratios["pinv"] > 10
+    assert ratios["afrbc"] <= 1.0 and ratios["dls"] <= 1.0
+
+
 @pytest.mark.parametrize("text", [
     planar_urdf([0.4, 0.3, 0.2], name="planar3r"),
     planar_urdf([0.35, 0.3], offsets=[0.2, 0.4], name="offset2r"),
@@ -78,3 +91,34 @@ def test_pose_runs_report_their_orientation_error() -> None:
     _, position = _run("ur5", "elbow", duration=0.1)
     assert position.orientation_error is None
     assert position.metrics()["orientation_rmse_rad"] is None
+
+
+@pytest.mark.parametrize("mode", ["null_space", "full"])
+def test_external_push_acts_where_external_push_says(mode) -> None:
+    # Redundant arm, inside the stretched (external) region: the push goes through the task's
+    # null space (null_space) or straight into A1 (full).
+    s, _ = load_scenario(bundled_configs()["panda"], "edge")
+    s = dataclasses.replace(s, afrbc=dataclasses.replace(s.afrbc, external_push=mode))
+    ctrl = build(s, "edge").controller
+    q = ctrl.regions[0].sets[0].q.copy()
+    q[3] -= 0.05
+    null_part = ctrl._joint_push(q, np.zeros(7))[0]
+    full_part = ctrl._push_full
+    assert ctrl.regions[0].kind == "external"
+    moved, idle = (full_part, null_part) if mode == "full" else (null_part, full_part)
+    assert np.linalg.norm(moved) > 0.1 and not idle.any()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("config", ["ur5", "panda"])
+def test_default_scenarios_meet_the_issue_checks_over_10_s(config) -> None:
+    # `elregion simulate --config configs/<robot>.yaml`: 10 s without diverging, out of every
+    # region it starts in within 0.5 s, RMSE after 5 s <= 10 mm, every joint's commanded torque
+    # within its URDF effort limit; the plain inverse on the same scenario blows up.
+    setup, r = _run(config, "default", duration=10.0)
+    m = r.metrics()
+    assert not m["diverged"] and m["task_rmse_m"] <= 10e-3
+    assert m["exit_singular_region_s"] is not None and m["exit_singular_region_s"] <= 0.5
+    assert (abs(r.tau_cmd) <= setup.robot.effort).all()
+    setup, pinv = _run(config, "default", "pinv", duration=10.0)
+    assert (abs(pinv.tau_cmd) / setup.robot.effort).max() > 10

@@ -30,7 +30,16 @@ paper's: with τ = … + Θ̂ᵀξ and Θ̃ = Θ̂ − Θ*, (43) cancels z2ᵀΘ
 DESIGN §2.4 is in (47)).
 
 For a redundant robot (n > m) the push and a posture term k(q − q_d) act in the null space of
-the task, N = I − Jᵀ(JJᵀ + λ²I)⁻¹J, so the task keeps priority.
+the task, N = I − Jᵀ(JJᵀ + λ²I)⁻¹J, so the task keeps priority. ``external_push = "full"`` lets
+the push of external regions act in the full joint space instead: on the workspace boundary no
+self-motion leaves the set, so in the null space the arm leaves an external region only when
+its reference does.
+
+The distance to a set has a kink on it (|q_j − c|, or σ_min), so at the set the side the push
+points to is decided by measurement noise and flips from sample to sample; the commanded torque
+then spikes (1004 N·m on a Panda started on its stretched set). Closer than ρ = ``side_band``
+the push keeps the side it had at the previous sample. Like the caps, this departs from the
+proof's push −∇P_s only where the arm has crossed the set within that band.
 """
 
 from __future__ import annotations
@@ -185,6 +194,8 @@ class AFRBC(Controller):
         self._t_prev: float | None = None
         self._filtered: dict[str, dict[int, float]] = {}
         self._t_filter: float | None = None
+        # The side of each region the push points to (a sign, or the last gradient used).
+        self._side: dict[int, float | np.ndarray] = {}
 
     # -------------------------------------------------------------- the law
     def _basis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -213,6 +224,10 @@ class AFRBC(Controller):
         """Δε_q (27) with the tuned β/η; returns (push, P_s, ρ per region, coefficients)."""
         rp = self.rp
         push = np.zeros(self.model.n)
+        # The part of the push that acts in the full joint space (external regions, unless
+        # ``external_push`` is "null_space"); the rest goes through the task's null space.
+        self._push_full = full = np.zeros(self.model.n)
+        ext_full = self.redundant and self.p.external_push == "full"
         potential = 0.0
         rhos, coeffs = [], []
         for i, (region, tuner, b) in enumerate(zip(self.regions, self._tuners, self._radii)):
@@ -225,23 +240,32 @@ class AFRBC(Controller):
                 rho = abs(d) / b
                 rhos.append(rho)
                 if rho >= 1.0:
+                    self._side.pop(i, None)
                     coeffs.append(1.0)
                     continue
                 sign = 1.0 if d >= 0 else -1.0
+                if rho < rp.side_band and i in self._side:
+                    sign = float(self._side[i])  # near the set the side is kept, not re-read
+                self._side[i] = sign
                 coef = self._smooth("region", i, float(tuner(q, dq, rho, -sign * dq[j])), t)
                 factor, pot = region_push_factor(rho, region.scale, coef, rp.alpha_s, rp.N)
                 g = factor * sign / b
                 if abs(g) > rp.push_max:
                     g = math.copysign(rp.push_max, g)
-                push[j] += g
+                (full if ext_full and region.kind == "external" else push)[j] += g
             else:
                 # The measure's value first: its gradient (kinematic Hessian) only when inside.
                 rho = region.rho(q)
                 rhos.append(rho)
                 if rho >= 1.0:
+                    self._side.pop(i, None)
                     coeffs.append(1.0)
                     continue
                 rho, grad = region.distance(q)
+                last = self._side.get(i)
+                if rho < rp.side_band and isinstance(last, np.ndarray) and grad @ last < 0.0:
+                    grad = -grad  # the measure has a kink at the set: keep the side
+                self._side[i] = grad
                 coef = self._smooth("region", i, float(tuner(q, dq, rho, -b * float(grad @ dq))),
                                     t)
                 factor, pot = region_push_factor(rho, region.scale, coef, rp.alpha_s, rp.N)
@@ -249,7 +273,10 @@ class AFRBC(Controller):
                 norm = math.sqrt(float(g @ g))
                 if norm > rp.push_max:
                     g = g * (rp.push_max / norm)
-                push += g
+                if ext_full and region.kind == "external":
+                    full += g
+                else:
+                    push += g
             coeffs.append(coef)
             potential += pot
         return push, potential, rhos, coeffs
@@ -306,7 +333,7 @@ class AFRBC(Controller):
             JJt = J @ J.T
             JJt[self._diag_m] += p.null_damping**2
             N_proj = self._eye_n - J.T @ np.linalg.solve(JJt, J)
-            A1 = task_term + N_proj @ (eps_q + p.posture_gain * (q - ref.q_d))
+            A1 = task_term + N_proj @ (eps_q + p.posture_gain * (q - ref.q_d)) + self._push_full
         else:
             A1 = eps_q + task_term
 
@@ -349,7 +376,7 @@ class AFRBC(Controller):
             "rho": rhos,
             "k_p": k_p,
             "k_x": k_x,
-            "push_norm": math.sqrt(float(eps_q @ eps_q)),
+            "push_norm": math.sqrt(float(eps_q @ eps_q + self._push_full @ self._push_full)),
             "theta_norm": self._theta_norm,
             "potential": p_s + pull.potential,
             "z2": z2,
