@@ -24,7 +24,7 @@ regions:
   b_internal: 0.2617993877991494
   push_max: 0.75           # [rad/s]: started on the stretched set (preset edge) the velocity
                            # loop asks for the push at once; the 6 rad/s default commands
-                           # 175 N·m there (limit 87), 0.75 rad/s at most 56 N·m
+                           # 211 N·m there (limit 87), 0.75 rad/s 54 N·m
 task_space:
   alpha_x: 20.0
   radius: 1.5
@@ -32,9 +32,11 @@ afrbc:
   K2: null
   Lambda: null
   alpha1: resolved
+  gamma: 100.0             # tuned with one Γ for every joint (null: Γ_j ∝ M̂_jj)
   alpha_dot_filter: 0.03   # [s]: α̇1 low-passed a little more (measurement noise at the set)
-  posture_gain: 10.0       # [1/s]: near the stretched set the way out is a self-motion (the
-                           # tool moves only to second order), which the posture term drives
+  posture_gain: 10.0       # [1/s]: near the stretched set the way out moves the tool only to
+                           # second order, so it lies almost in the task's null space, where
+                           # the posture term drives it
 presets:
   default:
     extends: edge
@@ -47,8 +49,8 @@ presets:
       phase: [0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 0.0, -1.5707963267948966, 0.0]
   # The arm starts fully stretched, on the external set of the tool position (panda_joint4 =
   # -0.467, panda_joint5 = 0, panda_joint6 = 2.957: `elregion singularities --robot panda --task
-  # position`), draws back from the edge of its workspace and reaches out to it again every
-  # 2.86 s. At the start the plain inverse sees σ_min ≈ 1e-5 m and blows up.
+  # position --json -`), draws back from the edge of its workspace and reaches out to it again
+  # every 2.86 s. At the start the plain inverse sees σ_min ≈ 4e-6 m and blows up.
   edge:
     trajectory:
       kind: sinusoid

@@ -32,6 +32,7 @@ afrbc:
   Lambda: null
   alpha1: resolved
   feedforward: nominal_fuzzy
+  gamma: 100.0             # tuned with one Γ for every joint (null: Γ_j ∝ M̂_jj)
   approximator: per_joint
   inputs: q
 

@@ -75,9 +75,10 @@ class RegionParams:
     push_margin: float = _f(0.05, "float", "the push acts out to (1 + margin)·b, so that an arm "
                             "pulled towards a target inside a region settles outside it rather "
                             "than on its boundary [-]", lo=0, hi=2.0)
-    side_band: float = _f(0.1, "float", "closer than ρ = side_band to a singular set the push "
-                          "keeps the side it pointed to at the previous sample: there the "
-                          "set's side is decided by measurement noise (0: always re-read) [-]",
+    side_band: float = _f(0.01, "float", "closer than ρ = side_band to a singular set the push "
+                          "keeps the side it pointed to at the previous sample, so that "
+                          "measurement noise (ρ ≈ 4e-4 for 1e-4 rad on the Panda) cannot flip it "
+                          "at the set (0: always re-read) [-]",
                           lo=0, hi=1.0)
     tuning: str = _f("region", "str", "fuzzy tuning of beta/eta: off, tables (Tables I/II on "
                      "q_j and its rate), region (normalised distance and approach rate)",
@@ -129,7 +130,12 @@ class AFRBCParams:
                      nullable=True)
     boundary_layer: float = _f(0.05, "float", "boundary layer of Λ sat(z2/φ) [rad/s] "
                                "(0: the paper's sgn)", lo=0)
-    gamma: float = _f(100.0, "float", "adaptation gain Γ of (43) [-] (paper: 0.1)", lo=0)
+    gamma: float | None = _f(None, "float", "adaptation gain Γ of (43), the same on every joint "
+                             "[-] (paper: 0.1; null: Γ_j = gamma_inertia · M̂_jj(q_home))", lo=0,
+                             nullable=True)
+    gamma_inertia: float = _f(200.0, "float", "Γ_j per unit of joint inertia when gamma is null "
+                              "[1/(kg·m²)]: one Γ for every joint adapts a light wrist hundreds "
+                              "of times faster than a shoulder", lo=0)
     theta_max: float = _f(50.0, "float", "bound on every |Θ̂ entry| [N·m] (inf: unprotected)",
                           lo=0, lo_open=True)
     alpha1: str = _f("resolved", "str", "virtual control: min_norm (eq. 33 read as the "
@@ -165,8 +171,9 @@ class AFRBCParams:
                               lo=0)
     external_push: str = _f("null_space", "str", "redundant robots: the push of an external "
                             "region acts in the task's null space like the internal regions' "
-                            "(null_space), or in the full joint space (full: no self-motion "
-                            "leaves the workspace boundary, so leaving gives up some tracking)",
+                            "(null_space), or in the full joint space (full: it may then move "
+                            "the tool, giving up some tracking). The one region of a robot's "
+                            "coupled sets counts as external if any of them is",
                             choices=("null_space", "full"))
     posture_gain: float = _f(2.0, "float", "null-space posture gain of redundant robots [1/s]",
                              lo=0)

@@ -234,6 +234,18 @@ def test_push_keeps_its_side_where_noise_decides_it(side_band, flips) -> None:
     assert np.sign(third) == -np.sign(first)
 
 
+def test_push_side_is_forgotten_outside_the_region_and_on_reset() -> None:
+    sc = Scenario(robot="exo2dof", regions=RegionParams(tuning="off"))
+    ctrl = build(sc).controller
+    dq = np.zeros(2)
+    first = ctrl._joint_push(np.array([0.3, 1e-6]), dq)[0][1]
+    ctrl._joint_push(np.array([0.3, 2.0 * sc.regions.b_external]), dq)  # out of the region
+    assert ctrl._joint_push(np.array([0.3, -1e-6]), dq)[0][1] == pytest.approx(-first)
+    ctrl.reset()
+    assert not ctrl._side
+    assert ctrl._joint_push(np.array([0.3, 1e-6]), dq)[0][1] == pytest.approx(first)
+
+
 def test_measure_region_push_keeps_its_side_on_the_stretched_panda() -> None:
     # The Panda's stretched set is a coupled one (σ_min has a kink there): two samples 1e-5 rad
     # apart across it give opposite gradients, the push keeps the first one's direction.
@@ -247,7 +259,8 @@ def test_measure_region_push_keeps_its_side_on_the_stretched_panda() -> None:
     step = 1e-5 * normal / np.linalg.norm(normal)
     g_plus, g_minus = region.distance(q + step)[1], region.distance(q - step)[1]
     assert g_plus @ g_minus < 0
-    ctrl._joint_push(q + step, np.zeros(7))
+    push_plus = ctrl._joint_push(q + step, np.zeros(7))[0]
     kept = ctrl._side[0]
-    ctrl._joint_push(q - step, np.zeros(7))
+    push_minus = ctrl._joint_push(q - step, np.zeros(7))[0]
     assert ctrl._side[0] @ kept > 0
+    assert np.linalg.norm(push_plus) > 0.1 and push_minus @ push_plus > 0.99 * push_plus @ push_plus

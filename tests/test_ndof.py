@@ -10,6 +10,7 @@ import pytest
 from elregion.config import Scenario, load_scenario
 from elregion.resources import bundled_configs
 from elregion.sim import build, simulate
+from elregion.trajectories import sample_reference
 from tests.conftest import planar_urdf
 
 SHORT = 3.0  # [s]: the full 10 s runs are `elregion compare --config configs/<robot>.yaml`
@@ -93,20 +94,30 @@ def test_pose_runs_report_their_orientation_error() -> None:
     assert position.metrics()["orientation_rmse_rad"] is None
 
 
-@pytest.mark.parametrize("mode", ["null_space", "full"])
-def test_external_push_acts_where_external_push_says(mode) -> None:
-    # Redundant arm, inside the stretched (external) region: the push goes through the task's
-    # null space (null_space) or straight into A1 (full).
+def test_external_push_acts_where_external_push_says() -> None:
+    # Redundant arm, inside the stretched (external) region: with external_push = full the push
+    # enters A1 whole; with null_space only its null-space part does, so the two A1 differ by
+    # (I − N) push, N the controller's damped null-space projector.
     s, _ = load_scenario(bundled_configs()["panda"], "edge")
-    s = dataclasses.replace(s, afrbc=dataclasses.replace(s.afrbc, external_push=mode))
-    ctrl = build(s, "edge").controller
-    q = ctrl.regions[0].sets[0].q.copy()
-    q[3] -= 0.05
-    null_part = ctrl._joint_push(q, np.zeros(7))[0]
-    full_part = ctrl._push_full
-    assert ctrl.regions[0].kind == "external"
-    moved, idle = (full_part, null_part) if mode == "full" else (null_part, full_part)
-    assert np.linalg.norm(moved) > 0.1 and not idle.any()
+    runs = {}
+    for mode in ("null_space", "full"):
+        sc = dataclasses.replace(s, afrbc=dataclasses.replace(s.afrbc, external_push=mode))
+        setup = build(sc, "edge")
+        q = setup.controller.regions[0].sets[0].q.copy()
+        q[3] -= 0.05
+        ref = sample_reference(setup.robot, setup.trajectory, np.zeros(1)).at(0)
+        out = setup.controller.compute(0.0, q, np.zeros(7), ref)
+        push = setup.controller._push_full if mode == "full" else \
+            setup.controller._joint_push(q, np.zeros(7))[0]
+        runs[mode] = (out.log["A1"], push, setup)
+    assert setup.controller.regions[0].kind == "external"
+    (a_null, push, _), (a_full, push_full, setup) = runs["null_space"], runs["full"]
+    assert np.linalg.norm(push) > 0.1 and push_full == pytest.approx(push)
+    J = setup.controller.model.update(q, np.zeros(7), dynamics=False, jacobian_dot=False).J
+    damping = setup.scenario.afrbc.null_damping ** 2
+    task_part = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(3), J)
+    assert a_full - a_null == pytest.approx(task_part @ push, abs=1e-9)
+    assert np.linalg.norm(task_part @ push) > 1e-3
 
 
 @pytest.mark.slow
@@ -117,8 +128,24 @@ def test_default_scenarios_meet_the_issue_checks_over_10_s(config) -> None:
     # within its URDF effort limit; the plain inverse on the same scenario blows up.
     setup, r = _run(config, "default", duration=10.0)
     m = r.metrics()
+    assert r.in_region[0] == (config == "panda")  # UR5 stretch never enters a region
     assert not m["diverged"] and m["task_rmse_m"] <= 10e-3
     assert m["exit_singular_region_s"] is not None and m["exit_singular_region_s"] <= 0.5
     assert (abs(r.tau_cmd) <= setup.robot.effort).all()
     setup, pinv = _run(config, "default", "pinv", duration=10.0)
     assert (abs(pinv.tau_cmd) / setup.robot.effort).max() > 10
+
+
+def test_a_light_arm_from_its_urdf_adapts_at_its_own_scale(write_urdf) -> None:
+    # Γ_j = gamma_inertia · M̂_jj(q_home) unless gamma is given: one Γ = 100 for every joint,
+    # tuned on the 0.5 kg·m² exoskeleton hip, adapts a 0.002 kg·m² arm far too fast.
+    path = write_urdf(planar_urdf([0.12, 0.1], masses=[0.08, 0.05], name="light2r"))
+    scaled = build(Scenario(urdf=str(path), duration=3.0))
+    inertia = np.diag(scaled.robot.mass_matrix(scaled.robot.q_home))
+    assert scaled.controller.gamma == pytest.approx(
+        scaled.scenario.afrbc.gamma_inertia * inertia)
+    uniform = build(Scenario(urdf=str(path), duration=3.0,
+                             afrbc=dataclasses.replace(scaled.scenario.afrbc, gamma=100.0)))
+    rmse_scaled = simulate(scaled).metrics()["task_rmse_m"]
+    rmse_uniform = simulate(uniform).metrics()["task_rmse_m"]
+    assert rmse_scaled < 5e-3 and rmse_uniform > 10 * rmse_scaled

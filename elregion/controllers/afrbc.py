@@ -31,15 +31,14 @@ DESIGN §2.4 is in (47)).
 
 For a redundant robot (n > m) the push and a posture term k(q − q_d) act in the null space of
 the task, N = I − Jᵀ(JJᵀ + λ²I)⁻¹J, so the task keeps priority. ``external_push = "full"`` lets
-the push of external regions act in the full joint space instead: on the workspace boundary no
-self-motion leaves the set, so in the null space the arm leaves an external region only when
-its reference does.
+the push of external regions (and of the one region of the coupled sets, when any of them is
+external) act in the full joint space instead, where it may move the tool.
 
-The distance to a set has a kink on it (|q_j − c|, or σ_min), so at the set the side the push
-points to is decided by measurement noise and flips from sample to sample; the commanded torque
-then spikes (1004 N·m on a Panda started on its stretched set). Closer than ρ = ``side_band``
-the push keeps the side it had at the previous sample. Like the caps, this departs from the
-proof's push −∇P_s only where the arm has crossed the set within that band.
+The distance to a set has a kink on it (|q_j − c|, or σ_min), so on the set measurement noise
+decides which side the push points to, and the side flips from sample to sample. Closer than
+ρ = ``side_band`` the push keeps the side it had at the previous sample. Like the caps, this
+departs from the proof's push −∇P_s, and only where the arm has crossed the set within that
+band.
 """
 
 from __future__ import annotations
@@ -113,6 +112,10 @@ class AFRBC(Controller):
             self.K2 = params.K2_bandwidth * np.diag(model.mass_matrix(model.q_home)).copy()
         else:
             self.K2 = per_joint(params.K2, n, "afrbc.K2")
+        if params.gamma is None:
+            self.gamma = params.gamma_inertia * np.diag(model.mass_matrix(model.q_home)).copy()
+        else:
+            self.gamma = np.full(n, float(params.gamma))
         if params.Lambda is None:
             # With K2(q) = κ M̂(q) the switching term is off unless asked for; with a diagonal K2,
             # Λ sat(z2/φ) adds at most half of K2 inside the boundary layer.
@@ -196,6 +199,7 @@ class AFRBC(Controller):
         self._t_filter: float | None = None
         # The side of each region the push points to (a sign, or the last gradient used).
         self._side: dict[int, float | np.ndarray] = {}
+        self._push_full = np.zeros(self.model.n)
 
     # -------------------------------------------------------------- the law
     def _basis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -359,7 +363,7 @@ class AFRBC(Controller):
         if self.use_fuzzy and self.theta is not None:
             xi = self._basis(q, dq)
             ff += (self.theta * xi).sum(axis=0)
-            rate = xi * (-p.gamma * z2)
+            rate = xi * (-(self.gamma * z2))
             # Projection onto |Θ̂| ≤ θ_max: no outward rate at the bound.
             if self._theta_peak >= p.theta_max:
                 at_bound = (np.abs(self.theta) >= p.theta_max) & (rate * self.theta > 0)
