@@ -221,8 +221,16 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
         normalized=rp.normalized)
     task_regions = task_regions_of(report, scenario.task_space)
     center = None
-    if scenario.trajectory.kind != "paper51" and scenario.trajectory.center is None:
-        center = nonsingular_center(robot, regions)
+    tp = scenario.trajectory
+    if tp.kind != "paper51" and tp.center is None:
+        swing = None
+        parts = [np.atleast_1d(np.asarray(v, dtype=float))
+                 for v in (tp.amplitude, tp.frequency, tp.phase)]
+        # A vector of the wrong length is left to make_trajectory, which names it.
+        if tp.kind == "sinusoid" and all(v.size in (1, robot.n) for v in parts):
+            a, f, ph = (np.broadcast_to(v, (robot.n,)) for v in parts)
+            swing = (a, f, ph)
+        center = nonsingular_center(robot, regions, swing=swing, task_regions=task_regions)
     trajectory = make_trajectory(robot, scenario.trajectory, center=center)
     q_d0, _, _ = trajectory(0.0)
     q0 = robot.check_configuration(q_d0 if scenario.q0 is None else scenario.q0, "q0")
@@ -245,18 +253,40 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
                  controller, q0, dq0, limit)
 
 
-def nonsingular_center(robot: Robot, regions: list, clearance: float = 1.5) -> np.ndarray:
+def nonsingular_center(robot: Robot, regions: list, clearance: float = 1.5,
+                       swing: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                       task_regions: list[TaskRegionShape] | None = None) -> np.ndarray:
     """A configuration near ``robot.q_home`` at least ``clearance`` region radii from every set.
 
     The default trajectory of a robot given by its URDF alone swings around it, so that the
     run starts outside the singular regions (a UR5's zero posture is singular twice over).
+    With ``swing`` = (amplitude, frequency, phase) of that sinusoid, the whole swing (sampled
+    over the slowest joint's period) must keep the clearance, not only its centre; and its tool
+    must keep out of every internal task region (distance / a_r counts as ρ there).
     """
     q_home = robot.q_home
     lo = np.minimum(robot.sample_lower + 0.1, q_home)
     hi = np.maximum(robot.sample_upper - 0.1, q_home)
+    offsets = np.zeros((1, robot.n))
+    if swing is not None:
+        amplitude, frequency, phase = swing
+        moving = frequency[(frequency > 0) & (amplitude != 0)]
+        if moving.size:
+            t = np.linspace(0.0, 1.0 / float(moving.min()), 24, endpoint=False)[:, None]
+            offsets = amplitude * np.sin(2 * np.pi * frequency * t + phase)
+
+    S = robot.task.selection[:, :3][robot.task.position_rows]
+    shapes = list(task_regions or [])
 
     def clear(q: np.ndarray) -> float:
-        return min((r.rho(q) for r in regions), default=np.inf)
+        worst = np.inf
+        for p in q + offsets:
+            worst = min(worst, min((r.rho(p) for r in regions), default=np.inf))
+            if shapes:
+                x = S @ robot.frame_pose(p)[0]
+                worst = min(worst, min(float(np.linalg.norm(x - t.center)) / t.a_r
+                                       for t in shapes))
+        return worst
 
     if clear(q_home) >= clearance:
         return q_home.copy()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -149,3 +150,29 @@ def test_a_light_arm_from_its_urdf_adapts_at_its_own_scale(write_urdf) -> None:
     rmse_scaled = simulate(scaled).metrics()["task_rmse_m"]
     rmse_uniform = simulate(uniform).metrics()["task_rmse_m"]
     assert rmse_scaled < 5e-3 and rmse_uniform > 10 * rmse_scaled
+
+
+@pytest.mark.parametrize("robot", ["ur5", "so100"])
+def test_default_swing_of_a_robot_from_its_urdf_keeps_clear_of_every_region(robot) -> None:
+    # Without a trajectory centre the default sinusoid swings about a posture near home from
+    # which the whole swing keeps 1.5 radii from every joint-space set if it can (UR5), and at
+    # least stays out of every region, the tool out of every internal task region (SO-100's
+    # covers much of its inner workspace) included.
+    from example_robot_data import getModelPath
+
+    if robot == "so100":
+        rel = "so_arm_description/urdf/so100.urdf"
+        s = Scenario(urdf=str(Path(getModelPath(rel)) / rel), duration=20.0)
+    else:
+        s = Scenario(robot=robot, duration=20.0)
+    setup = build(s)
+    t = np.linspace(0.0, 10.0, 200)  # one period of the 0.1 Hz default
+    q_d = setup.trajectory(t)[0]
+    clearance = min(r.rho(q) for r in setup.regions for q in q_d)
+    assert clearance >= (1.5 if robot == "ur5" else 1.0)
+    S = setup.robot.task.selection[:, :3][setup.robot.task.position_rows]
+    for shape in setup.task_regions:
+        tool = np.array([S @ setup.robot.frame_pose(q)[0] for q in q_d])
+        assert np.linalg.norm(tool - shape.center, axis=1).min() >= shape.a
+    if robot == "so100":
+        assert setup.task_regions  # the case this test is about
