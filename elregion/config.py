@@ -130,9 +130,9 @@ class AFRBCParams:
                      nullable=True)
     boundary_layer: float = _f(0.05, "float", "boundary layer of Λ sat(z2/φ) [rad/s] "
                                "(0: the paper's sgn)", lo=0)
-    gamma: float | None = _f(None, "float", "adaptation gain Γ of (43), the same on every joint "
-                             "[-] (paper: 0.1; null: Γ_j = gamma_inertia · M̂_jj(q_home))", lo=0,
-                             nullable=True)
+    gamma: Any = _f(None, "vector", "adaptation gain Γ of (43), one value or one per joint [-] "
+                    "(paper: 0.1; null: Γ_j = gamma_inertia · M̂_jj(q_home))", lo=0,
+                    nullable=True)
     gamma_inertia: float = _f(200.0, "float", "Γ_j per unit of joint inertia when gamma is null "
                               "[1/(kg·m²)]: one Γ for every joint adapts a light wrist hundreds "
                               "of times faster than a shoulder", lo=0)

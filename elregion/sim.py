@@ -272,13 +272,18 @@ def nonsingular_center(robot: Robot, regions: list, clearance: float = 1.5,
         amplitude, frequency, phase = swing
         moving = frequency[(frequency > 0) & (amplitude != 0)]
         if moving.size:
-            t = np.linspace(0.0, 1.0 / float(moving.min()), 24, endpoint=False)[:, None]
+            # Over the slowest joint's period, at least 24 samples per period of the fastest.
+            count = int(min(24 * np.ceil(moving.max() / moving.min()), 240))
+            t = np.linspace(0.0, 1.0 / float(moving.min()), count, endpoint=False)[:, None]
             offsets = amplitude * np.sin(2 * np.pi * frequency * t + phase)
+        else:  # nothing moves: the trajectory holds at centre + a·sin(φ)
+            offsets = (amplitude * np.sin(phase))[None, :]
 
     S = robot.task.selection[:, :3][robot.task.position_rows]
     shapes = list(task_regions or [])
 
-    def clear(q: np.ndarray) -> float:
+    def clear(q: np.ndarray, floor: float = -np.inf) -> float:
+        """The swing's smallest clearance; once it is at or below ``floor``, that is enough."""
         worst = np.inf
         for p in q + offsets:
             worst = min(worst, min((r.rho(p) for r in regions), default=np.inf))
@@ -286,6 +291,8 @@ def nonsingular_center(robot: Robot, regions: list, clearance: float = 1.5,
                 x = S @ robot.frame_pose(p)[0]
                 worst = min(worst, min(float(np.linalg.norm(x - t.center)) / t.a_r
                                        for t in shapes))
+            if worst <= floor:
+                break
         return worst
 
     if clear(q_home) >= clearance:
@@ -294,7 +301,8 @@ def nonsingular_center(robot: Robot, regions: list, clearance: float = 1.5,
     best, best_clear = q_home.copy(), clear(q_home)
     for radius in np.linspace(0.1, 1.5, 15):
         candidates = np.clip(q_home + rng.uniform(-radius, radius, size=(64, robot.n)), lo, hi)
-        scores = np.array([clear(c) for c in candidates])
+        # A candidate that cannot beat the best so far need not be scored to the end.
+        scores = np.array([clear(c, floor=min(best_clear, clearance)) for c in candidates])
         ok = np.flatnonzero(scores >= clearance)
         if len(ok):
             dist = np.linalg.norm(candidates[ok] - q_home, axis=1)

@@ -20,7 +20,7 @@ from elregion.sim import _rk4, build, simulate
 from elregion.trajectories import sample_reference
 
 
-def _lyapunov_run(feedforward: str, flip_adaptation: bool = False, gamma: float = 5.0,
+def _lyapunov_run(feedforward: str, flip_adaptation: bool = False, gamma: float | None = 5.0,
                   duration: float = 2.0, alpha1: str = "projected", q2_start: float | None = None,
                   regions: RegionParams | None = None, pull_max: float = 3.0) -> np.ndarray:
     """V along a run on an exact model, fixed coefficients, Λ = 0.
@@ -58,7 +58,7 @@ def _lyapunov_run(feedforward: str, flip_adaptation: bool = False, gamma: float 
         z2 = out.log["z2"]
         V = out.log["potential"] + 0.5 * z2 @ robot.mass_matrix(q) @ z2
         if ctrl.theta is not None:
-            V += 0.5 * np.sum(ctrl.theta**2) / gamma
+            V += 0.5 * np.sum(ctrl.theta**2 / ctrl.gamma)  # Σ_j Θ̃_jᵀΘ̃_j / Γ_j
         values.append(V)
         if k == len(t) - 1:
             break
@@ -101,11 +101,13 @@ def test_v_rises_when_the_pull_is_capped() -> None:
     assert np.diff(V).max() > 0
 
 
-def test_v_dot_with_adaptation_and_the_sign_of_eq43() -> None:
-    V = _lyapunov_run("nominal_fuzzy")
+@pytest.mark.parametrize("gamma", [5.0, None])
+def test_v_dot_with_adaptation_and_the_sign_of_eq43(gamma) -> None:
+    # gamma None: the per-joint Γ_j = gamma_inertia · M̂_jj(q_home), V weighted by each 1/Γ_j.
+    V = _lyapunov_run("nominal_fuzzy", gamma=gamma)
     assert np.diff(V).max() < 0  # strictly decreasing with Θ̃ ≠ 0
     # With the opposite sign of the update law (the sign error of (47)), V grows somewhere.
-    V_wrong = _lyapunov_run("nominal_fuzzy", flip_adaptation=True)
+    V_wrong = _lyapunov_run("nominal_fuzzy", gamma=gamma, flip_adaptation=True)
     assert np.diff(V_wrong).max() > 0
 
 
@@ -139,14 +141,15 @@ def test_alpha1_readings_meet_the_lyapunov_constraint(reading) -> None:
 def test_adaptation_rate_is_eq43_and_theta_stays_in_its_box() -> None:
     s, _ = load_scenario(None)
     s = dataclasses.replace(s, duration=2.0, afrbc=dataclasses.replace(
-        s.afrbc, gamma=1e4, theta_max=2.0))
+        s.afrbc, gamma=(1e4, 2e3), theta_max=2.0))
     setup = build(s)
     ctrl = setup.controller
     ref = sample_reference(setup.robot, setup.trajectory, np.array([0.0])).at(0)
     q, dq = np.array([-0.5, 0.4]), np.array([0.1, 0.2])
     out = ctrl.compute(0.0, q, dq, ref)
     xi = ctrl._basis(q, dq)
-    np.testing.assert_allclose(out.theta_rate, -1e4 * xi * out.log["z2"][None, :])
+    np.testing.assert_allclose(out.theta_rate,
+                               -np.array([1e4, 2e3]) * xi * out.log["z2"][None, :])
     np.testing.assert_allclose(xi.sum(axis=0), 1.0)
     r = simulate(setup)
     assert np.all(np.abs(ctrl.theta) <= 2.0)

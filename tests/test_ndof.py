@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from elregion.config import Scenario, load_scenario
+from elregion.config import Scenario, TrajectoryParams, load_scenario
 from elregion.resources import bundled_configs
 from elregion.sim import build, simulate
 from elregion.trajectories import sample_reference
@@ -176,3 +177,16 @@ def test_default_swing_of_a_robot_from_its_urdf_keeps_clear_of_every_region(robo
         assert np.linalg.norm(tool - shape.center, axis=1).min() >= shape.a
     if robot == "so100":
         assert setup.task_regions  # the case this test is about
+
+
+def test_default_centre_keeps_a_held_offset_and_a_fast_joint_clear() -> None:
+    # A "sinusoid" that does not move holds at centre + a·sin(φ); one fast joint among slow ones
+    # must be sampled at its own rate. Both are checked along the path that is actually run.
+    held = TrajectoryParams(amplitude=[0, 0, -0.406, 0, 0, 0], frequency=0.0,
+                            phase=math.pi / 2)
+    fast = TrajectoryParams(amplitude=[0.3, 0.3, 0.3, 0.3, 1.0, 0.3],
+                            frequency=[0.01, 0.01, 0.01, 0.01, 0.24, 0.01])
+    for params in (held, fast):
+        setup = build(Scenario(robot="ur5", duration=1.0, trajectory=params))
+        q_d = setup.trajectory(np.linspace(0.0, 100.0, 4000))[0]
+        assert min(r.rho(q) for r in setup.regions for q in q_d) >= 1.0

@@ -115,7 +115,7 @@ class AFRBC(Controller):
         if params.gamma is None:
             self.gamma = params.gamma_inertia * np.diag(model.mass_matrix(model.q_home)).copy()
         else:
-            self.gamma = np.full(n, float(params.gamma))
+            self.gamma = per_joint(params.gamma, n, "afrbc.gamma")
         if params.Lambda is None:
             # With K2(q) = κ M̂(q) the switching term is off unless asked for; with a diagonal K2,
             # Λ sat(z2/φ) adds at most half of K2 inside the boundary layer.
