@@ -73,6 +73,11 @@ class TaskSpace:
         """Boolean mask (m,) of the task rows that are translations."""
         return np.abs(self.selection[:, :3]).sum(axis=1) > 0.5
 
+    @property
+    def position_axes(self) -> np.ndarray:
+        """Unit rows of the translation task axes in the world, shape (mp, 3): x_pos = S p."""
+        return self.selection[self.position_rows, :3]
+
 
 class Terms(NamedTuple):
     """Kinematic and dynamic terms of a robot at one state; absent items are ``None``.

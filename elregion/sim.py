@@ -220,18 +220,11 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
         robot, report, b_external=rp.b_external * grow, b_internal=rp.b_internal * grow,
         normalized=rp.normalized)
     task_regions = task_regions_of(report, scenario.task_space)
-    center = None
-    tp = scenario.trajectory
-    if tp.kind != "paper51" and tp.center is None:
-        swing = None
-        parts = [np.atleast_1d(np.asarray(v, dtype=float))
-                 for v in (tp.amplitude, tp.frequency, tp.phase)]
-        # A vector of the wrong length is left to make_trajectory, which names it.
-        if tp.kind == "sinusoid" and all(v.size in (1, robot.n) for v in parts):
-            a, f, ph = (np.broadcast_to(v, (robot.n,)) for v in parts)
-            swing = (a, f, ph)
-        center = nonsingular_center(robot, regions, swing=swing, task_regions=task_regions)
-    trajectory = make_trajectory(robot, scenario.trajectory, center=center)
+    trajectory = make_trajectory(robot, scenario.trajectory)
+    if scenario.trajectory.kind != "paper51" and scenario.trajectory.center is None:
+        # Its swing about q_home, moved to a centre from which all of it keeps clear.
+        center = nonsingular_center(robot, regions, swing=trajectory, task_regions=task_regions)
+        trajectory = make_trajectory(robot, scenario.trajectory, center=center)
     q_d0, _, _ = trajectory(0.0)
     q0 = robot.check_configuration(q_d0 if scenario.q0 is None else scenario.q0, "q0")
     dq0 = np.zeros(robot.n) if scenario.dq0 is None else np.atleast_1d(
@@ -254,32 +247,31 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
 
 
 def nonsingular_center(robot: Robot, regions: list, clearance: float = 1.5,
-                       swing: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+                       swing: JointTrajectory | None = None,
                        task_regions: list[TaskRegionShape] | None = None) -> np.ndarray:
     """A configuration near ``robot.q_home`` at least ``clearance`` region radii from every set.
 
     The default trajectory of a robot given by its URDF alone swings around it, so that the
     run starts outside the singular regions (a UR5's zero posture is singular twice over).
-    With ``swing`` = (amplitude, frequency, phase) of that sinusoid, the whole swing (sampled
-    over the slowest joint's period) must keep the clearance, not only its centre; and its tool
-    must keep out of every internal task region (distance / a_r counts as ρ there).
+    With ``swing``, the trajectory to be moved there, the whole swing (its offsets from its
+    centre, sampled over the slowest joint's period) must keep the clearance, not only the
+    centre; and its tool must keep out of every internal task region (distance / a_r counts as
+    ρ there).
     """
     q_home = robot.q_home
     lo = np.minimum(robot.sample_lower + 0.1, q_home)
     hi = np.maximum(robot.sample_upper - 0.1, q_home)
     offsets = np.zeros((1, robot.n))
     if swing is not None:
-        amplitude, frequency, phase = swing
-        moving = frequency[(frequency > 0) & (amplitude != 0)]
-        if moving.size:
+        omega = swing.omega[(swing.omega > 0) & (swing.amplitude != 0)]
+        t = np.zeros(1)  # nothing moves: it holds at centre + a·sin(φ)
+        if omega.size:
             # Over the slowest joint's period, at least 24 samples per period of the fastest.
-            count = int(min(24 * np.ceil(moving.max() / moving.min()), 240))
-            t = np.linspace(0.0, 1.0 / float(moving.min()), count, endpoint=False)[:, None]
-            offsets = amplitude * np.sin(2 * np.pi * frequency * t + phase)
-        else:  # nothing moves: the trajectory holds at centre + a·sin(φ)
-            offsets = (amplitude * np.sin(phase))[None, :]
+            count = int(min(24 * np.ceil(omega.max() / omega.min()), 240))
+            t = np.linspace(0.0, 2 * np.pi / float(omega.min()), count, endpoint=False)
+        offsets = swing(t)[0].reshape(-1, robot.n) - swing.center
 
-    S = robot.task.selection[:, :3][robot.task.position_rows]
+    S = robot.task.position_axes
     shapes = list(task_regions or [])
 
     def clear(q: np.ndarray, floor: float = -np.inf) -> float:
@@ -450,7 +442,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         region_kinds=tuple(r.kind for r in regions),
         region_names=tuple(r.describe() for r in regions),
         torque_limit=limit.copy(),
-        position_axes=robot.task.selection[robot.task.position_rows, :3].copy(),
+        position_axes=robot.task.position_axes.copy(),
         orientation_error=None if log_rot is None else log_rot[keep],
         diverged=diverged,
         diverged_at=diverged_at,

@@ -535,7 +535,7 @@ def _make_set(
     robot: Robot, kind: str, boundary: str, joints: tuple[int, ...], values: dict | None,
     q_rep: np.ndarray, points: np.ndarray, reach: float, spread: float,
 ) -> SingularSet:
-    S = robot.task.selection[:, :3][robot.task.position_rows]
+    S = robot.task.position_axes
     task_point = S @ robot.frame_pose(q_rep)[0]
     region = None
     if kind == "internal" and len(points):

@@ -171,7 +171,7 @@ def test_default_swing_of_a_robot_from_its_urdf_keeps_clear_of_every_region(robo
     q_d = setup.trajectory(t)[0]
     clearance = min(r.rho(q) for r in setup.regions for q in q_d)
     assert clearance >= (1.5 if robot == "ur5" else 1.0)
-    S = setup.robot.task.selection[:, :3][setup.robot.task.position_rows]
+    S = setup.robot.task.position_axes
     for shape in setup.task_regions:
         tool = np.array([S @ setup.robot.frame_pose(q)[0] for q in q_d])
         assert np.linalg.norm(tool - shape.center, axis=1).min() >= shape.a

@@ -124,6 +124,8 @@ class AFRBC(Controller):
         else:
             self.Lambda = per_joint(params.Lambda, n, "afrbc.Lambda")
         self.redundant = n > model.task.dim
+        # Redundant robot, external pushes in the full joint space rather than the null space.
+        self._external_full = self.redundant and params.external_push == "full"
         self._pos_rows = model.task.position_rows
         mp = int(self._pos_rows.sum())
         # The translation rows come first in every task space (x, y, z, then rx, ry, rz).
@@ -199,7 +201,7 @@ class AFRBC(Controller):
         self._t_filter: float | None = None
         # The side of each region the push points to (a sign, or the last gradient used).
         self._side: dict[int, float | np.ndarray] = {}
-        self._push_full = np.zeros(self.model.n)
+        self._push_full: np.ndarray | None = None
 
     # -------------------------------------------------------------- the law
     def _basis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -228,10 +230,9 @@ class AFRBC(Controller):
         """Δε_q (27) with the tuned β/η; returns (push, P_s, ρ per region, coefficients)."""
         rp = self.rp
         push = np.zeros(self.model.n)
-        # The part of the push that acts in the full joint space (external regions, unless
-        # ``external_push`` is "null_space"); the rest goes through the task's null space.
-        self._push_full = full = np.zeros(self.model.n)
-        ext_full = self.redundant and self.p.external_push == "full"
+        # With external_push "full" the external regions' push goes here, to act in the full
+        # joint space; the rest goes through the task's null space (None: nothing does).
+        self._push_full = full = np.zeros(self.model.n) if self._external_full else None
         potential = 0.0
         rhos, coeffs = [], []
         for i, (region, tuner, b) in enumerate(zip(self.regions, self._tuners, self._radii)):
@@ -256,7 +257,10 @@ class AFRBC(Controller):
                 g = factor * sign / b
                 if abs(g) > rp.push_max:
                     g = math.copysign(rp.push_max, g)
-                (full if ext_full and region.kind == "external" else push)[j] += g
+                if full is not None and region.kind == "external":
+                    full[j] += g
+                else:
+                    push[j] += g
             else:
                 # The measure's value first: its gradient (kinematic Hessian) only when inside.
                 rho = region.rho(q)
@@ -277,7 +281,7 @@ class AFRBC(Controller):
                 norm = math.sqrt(float(g @ g))
                 if norm > rp.push_max:
                     g = g * (rp.push_max / norm)
-                if ext_full and region.kind == "external":
+                if full is not None and region.kind == "external":
                     full += g
                 else:
                     push += g
@@ -337,7 +341,9 @@ class AFRBC(Controller):
             JJt = J @ J.T
             JJt[self._diag_m] += p.null_damping**2
             N_proj = self._eye_n - J.T @ np.linalg.solve(JJt, J)
-            A1 = task_term + N_proj @ (eps_q + p.posture_gain * (q - ref.q_d)) + self._push_full
+            A1 = task_term + N_proj @ (eps_q + p.posture_gain * (q - ref.q_d))
+            if self._push_full is not None:
+                A1 += self._push_full
         else:
             A1 = eps_q + task_term
 
@@ -380,7 +386,8 @@ class AFRBC(Controller):
             "rho": rhos,
             "k_p": k_p,
             "k_x": k_x,
-            "push_norm": math.sqrt(float(eps_q @ eps_q + self._push_full @ self._push_full)),
+            "push_norm": math.sqrt(float(eps_q @ eps_q) + (
+                0.0 if self._push_full is None else float(self._push_full @ self._push_full))),
             "theta_norm": self._theta_norm,
             "potential": p_s + pull.potential,
             "z2": z2,

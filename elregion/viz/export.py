@@ -58,7 +58,7 @@ def region_shapes(setup: Setup, samples: int = 600, seed: int = 0, *,
     robot = setup.robot
     rng = np.random.default_rng(seed)
     base = robot.base_point()
-    axes = robot.task.selection[robot.task.position_rows, :3]
+    axes = robot.task.position_axes
     normal = np.cross(axes[0], axes[1]) if len(axes) == 2 else None
     reach_pts = rng.uniform(robot.sample_lower, robot.sample_upper, size=(200, robot.n))
     reach = max(float(np.linalg.norm(robot.frame_pose(q)[0] - base)) for q in reach_pts)
