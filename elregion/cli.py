@@ -13,6 +13,7 @@ import sys
 from collections.abc import Sequence
 
 from elregion.exceptions import ElregionError
+from elregion.parsing import number, number_list, whole_number
 
 __all__ = ["EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_INTERRUPTED", "main"]
 
@@ -108,29 +109,6 @@ class _Progress:
         if self.shown:
             sys.stderr.write("\n")
             sys.stderr.flush()
-
-
-def _float_list(text: str) -> list[float]:
-    try:
-        values = [float(v) for v in text.replace(" ", "").split(",") if v != ""]
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected comma-separated numbers such as -0.5,0.05, got {text!r}") from None
-    if not values:
-        raise argparse.ArgumentTypeError("expected at least one number")
-    return values
-
-
-def _finite_float(text: str) -> float:
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
-    return value
 
 
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
@@ -345,24 +323,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def whole_number(minimum: int | None = None):
-    """An argparse type: an integer, at least ``minimum`` if given (shared with ``sweep``)."""
-
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-        if minimum is not None and value < minimum:
-            raise argparse.ArgumentTypeError(
-                f"expected a whole number >= {minimum}, got {value}")
-        return value
-
-    return parse
-
-
 _positive_int = whole_number(1)
 _int = whole_number()
+_finite_float = number()
+_float_list = number_list()
 
 
 def build_parser() -> argparse.ArgumentParser:

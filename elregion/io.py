@@ -1,8 +1,17 @@
-"""Output files: checked before a run starts, written atomically.
+"""Output files: checked before a run starts, written atomically, only ever regular files.
 
 Every file elregion writes goes through :func:`atomic_path`: the content is written to a temporary
 file in the destination folder and renamed onto the destination only when complete, so an
 interrupted or failed run never leaves a partial JSON, NPZ, HTML or PNG behind.
+
+Rules, checked by :func:`check_output_path` before any work starts:
+
+* an output is a regular file, existing or new: a folder, a FIFO, a device (``/dev/null``) or a
+  socket is refused (``--json -`` is the way to standard output);
+* a symbolic link to a regular file is followed: the file it points to is replaced and the link
+  stays;
+* an existing file keeps its permission bits (a 0600 file stays 0600); a new one gets the
+  usual ``0666 & ~umask``.
 """
 
 from __future__ import annotations
@@ -17,32 +26,50 @@ from typing import Any
 
 from elregion.exceptions import InvalidOutputPath
 
-__all__ = ["atomic_path", "check_output_path", "write_json"]
+__all__ = ["atomic_path", "check_distinct_outputs", "check_output_path", "write_json"]
 
 
 def check_output_path(path: str | os.PathLike[str] | None, *, what: str = "output",
-                      directory: bool = False) -> Path | None:
+                      directory: bool = False, stdout: bool = True) -> Path | None:
     """Check that ``path`` can be written, before any work starts.
 
     Args:
-        path: Destination file (or folder when ``directory``); ``None`` or ``"-"`` (standard
-            output) pass unchecked.
+        path: Destination file (or folder when ``directory``); ``None`` passes unchecked, and so
+            does ``"-"`` (standard output) when ``stdout``.
         what: What the file is, for the message (``--json``, ``--html``, ...).
         directory: ``path`` is a folder that will be created if its parent exists.
+        stdout: ``"-"`` means standard output; otherwise it is refused (a file named ``-``
+            would surprise).
+
+    Returns:
+        The path (symbolic links to a regular file resolved), or None.
 
     Raises:
-        InvalidOutputPath: The folder is missing or not writable, or the path is a folder.
+        InvalidOutputPath: The folder is missing or not writable, the path is a folder (or, for
+            a folder output, a file), or it exists and is not a regular file.
     """
-    if path is None or str(path) == "-":
+    if path is None:
         return None
+    if str(path) == "-":
+        if stdout and not directory:
+            return None
+        raise InvalidOutputPath(f"{what} -: standard output is not possible here; give a "
+                                f"{'folder' if directory else 'file'} name")
     p = Path(path)
     if directory:
         if p.exists() and not p.is_dir():
             raise InvalidOutputPath(f"{what} {p} exists and is not a folder")
         parent = p if p.is_dir() else p.parent
     else:
+        if p.is_symlink() and p.exists():
+            p = p.resolve()  # write the file the link points to; the link stays
         if p.is_dir():
             raise InvalidOutputPath(f"{what} {p} is a folder; give a file name")
+        if p.exists() or p.is_symlink():
+            if not p.is_file():
+                raise InvalidOutputPath(f"{what} {p} exists and is not a regular file (a "
+                                        "device, FIFO, socket or dangling link); give a file "
+                                        "name")
         parent = p.parent
     parent = parent if str(parent) else Path(".")
     if not parent.is_dir():
@@ -58,6 +85,26 @@ def check_output_path(path: str | os.PathLike[str] | None, *, what: str = "outpu
     return p
 
 
+def check_distinct_outputs(outputs: dict[str, str | os.PathLike[str] | None]) -> None:
+    """Refuse two options that name the same file (``--out x --json x``).
+
+    Args:
+        outputs: Option name → path (None and ``-`` are skipped).
+
+    Raises:
+        InvalidOutputPath: Two options point at one file.
+    """
+    seen: dict[Path, str] = {}
+    for option, path in outputs.items():
+        if path is None or str(path) == "-":
+            continue
+        key = Path(path).resolve()
+        if key in seen:
+            raise InvalidOutputPath(f"{option} {path}: the same file as {seen[key]}; give each "
+                                    "output its own file")
+        seen[key] = option
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path next to ``path``; rename it onto ``path`` if the block succeeds.
@@ -66,17 +113,26 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
     left as it was.
     """
     dest = Path(path)
+    if dest.is_symlink() and dest.exists():
+        dest = dest.resolve()  # replace the file a link points to, not the link
+    if dest.exists() and not dest.is_file():
+        raise InvalidOutputPath(f"{dest} exists and is not a regular file; not replaced")
     suffix = dest.suffix if suffix is None else suffix
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{dest.name}.", suffix=f".part{suffix}",
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{dest.name[:80]}.", suffix=f".part{suffix}",
                                     dir=dest.parent if str(dest.parent) else ".")
     os.close(fd)
     tmp = Path(tmp_name)
     try:
         yield tmp
-        # mkstemp makes the file private (0600); give it the usual permissions of a new file.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
+        # mkstemp makes the file private (0600): an existing file keeps its own bits, a new
+        # one gets the usual permissions of a new file.
+        try:
+            mode = dest.stat().st_mode & 0o7777
+        except FileNotFoundError:
+            umask = os.umask(0)
+            os.umask(umask)
+            mode = 0o666 & ~umask
+        os.chmod(tmp, mode)
         os.replace(tmp, dest)
     except BaseException:
         with contextlib.suppress(OSError):

@@ -1172,7 +1172,7 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     Returns:
         The sub-command's parser, with ``func=cmd_sweep``.
     """
-    from elregion.cli import whole_number  # the CLI's own check, no cycle at import
+    from elregion.parsing import whole_number
 
     p = subparsers.add_parser(
         "sweep", help="run a grid of settings x seeded samples on a Dask cluster",

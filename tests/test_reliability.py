@@ -54,7 +54,7 @@ def _assert_nothing_written(tmp_path: Path, keep: tuple[str, ...] = ()) -> None:
         (["--config", "{nan}"], "NaN"),
         (["--dt", "0"], "dt: 0.0 is out of range"),
         (["--dt", "30"], "must be smaller than duration"),
-        (["--duration", "nan"], "expected a finite number"),
+        (["--duration", "nan"], "NaN is not a valid value"),
         (["--q0", "0.1,0.2,0.3"], "expected 2 values, one per joint"),
         (["--q0", "0.1,4"], "outside [-3.142, 3.142]"),
         (["--q0", "a,b"], "comma-separated numbers"),
