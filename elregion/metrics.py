@@ -23,9 +23,25 @@ import math
 
 import numpy as np
 
-__all__ = ["RMSE_WINDOW_START_S", "compute_metrics", "metrics_from_arrays"]
+__all__ = ["METRICS", "RMSE_WINDOW_START_S", "compute_metrics", "metrics_from_arrays"]
 
 RMSE_WINDOW_START_S = 5.0
+
+METRICS = (
+    "task_rmse_m",
+    "task_max_error_m",
+    "orientation_rmse_rad",
+    "orientation_max_error_rad",
+    "max_abs_torque_nm",
+    "max_abs_commanded_torque_nm",
+    "effort_nm2s",
+    "effort_minus_gravity_nm2s",
+    "time_in_singular_region_s",
+    "exit_singular_region_s",
+    "min_singularity_measure",
+    "diverged",
+)
+"""The keys of :func:`metrics_from_arrays`, in the order tables and CSV columns use."""
 
 
 def _finite(v: float) -> float | None:
