@@ -32,9 +32,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from elregion.assembly import build
 from elregion.config import load_scenario
 from elregion.resources import bundled_configs
-from elregion.sim import build, simulate
+from elregion.sim import simulate
 from elregion.trajectories import sample_reference
 
 __all__ = ["CASES", "add_parser", "bench_case", "cmd_bench"]
@@ -74,8 +75,14 @@ def bench_case(config: str, preset: str, controller: str, *, steps: int = 3000,
     ref = sample_reference(setup.robot, setup.trajectory, run.t[:k])
     refs = [ref.at(i) for i in range(k)]
     ctrl = setup.controller
-    ctrl.reset()
-    args = [(float(run.t[i]), run.q[i].copy(), run.dq[i].copy(), refs[i]) for i in range(k)]
+    # The states the controller had along the run (its measurements replayed without noise).
+    states, state = [], ctrl.initial_state()
+    for i in range(k):
+        states.append(state)
+        state = ctrl.advance(state, ctrl.compute(float(run.t[i]), run.q[i], run.dq[i], state,
+                                                 refs[i]), setup.scenario.dt)
+    args = [(float(run.t[i]), run.q[i].copy(), run.dq[i].copy(), states[i], refs[i])
+            for i in range(k)]
     step = _time_calls(ctrl.compute, args)
 
     model, data, fid = setup.model.model, setup.model.data, setup.model.frame_id
@@ -198,9 +205,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def cmd_bench(args: argparse.Namespace) -> int:
     """Run the benchmark; print a table; write JSON if asked."""
-    from elregion.controllers import CONTROLLERS as ALL
     from elregion.exceptions import InvalidParameter
     from elregion.io import check_output_path, write_json
+    from elregion.registry import available_controllers
 
     check_output_path(args.json, what="--json")
     names = {c[0]: c for c in CASES}
@@ -209,8 +216,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
     if bad or not robots:
         raise InvalidParameter("--robots", args.robots, f"a list of {', '.join(names)}")
     ctrls = [c for c in args.controllers.split(",") if c]
-    if not ctrls or any(c not in ALL for c in ctrls):
-        raise InvalidParameter("--controllers", args.controllers, f"a list of {', '.join(ALL)}")
+    if not ctrls or any(c not in available_controllers() for c in ctrls):
+        raise InvalidParameter("--controllers", args.controllers,
+                               f"a list of {', '.join(available_controllers())}")
     if args.steps < 10 or not (args.duration > 0):
         raise InvalidParameter("--steps/--duration", (args.steps, args.duration),
                                "at least 10 steps and a positive duration")

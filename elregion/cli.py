@@ -49,8 +49,8 @@ def _load_robot(args: argparse.Namespace, default: str = "exo2dof"):
 
 
 def _cmd_singularities(args: argparse.Namespace) -> int:
+    from elregion.discovery import find_singular_sets
     from elregion.io import check_output_path, write_json
-    from elregion.singularity import find_singular_sets
 
     check_output_path(args.json, what="--json")
     check_output_path(args.plot, what="--plot")
@@ -74,41 +74,6 @@ def _cmd_fuzzy_surface(args: argparse.Namespace) -> int:
     check_output_path(args.out, what="--out")
     plot_fuzzy_surface(args.system, args.out)
     return 0
-
-
-class _Progress:
-    """A progress bar on stderr for runs longer than a second (off when not a terminal)."""
-
-    def __init__(self, label: str, enabled: bool) -> None:
-        import time
-
-        self.label = label
-        self.enabled = enabled and sys.stderr.isatty()
-        self.start = time.monotonic()
-        self.shown = False
-
-    def __call__(self, k: int, total: int) -> None:
-        _Interrupts.check()
-        if not self.enabled:
-            return
-        import time
-
-        elapsed = time.monotonic() - self.start
-        if elapsed < 1.0 and not self.shown:
-            return
-        self.shown = True
-        frac = k / max(total, 1)
-        width = 30
-        bar = "#" * int(frac * width) + "-" * (width - int(frac * width))
-        eta = elapsed * (1 - frac) / frac if frac > 0 else 0.0
-        sys.stderr.write(f"\r{self.label} [{bar}] {100 * frac:5.1f}%  {elapsed:5.1f}s"
-                         f" (eta {eta:4.1f}s)")
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.shown:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
 
 
 def _add_scenario_options(p: argparse.ArgumentParser) -> None:
@@ -162,17 +127,18 @@ def _status(message: str, quiet: bool) -> None:
         print(message, file=sys.stderr, flush=True)
 
 
-def _run_one(scenario, preset: str, quiet: bool, label: str, *, meshes: bool = False):
-    from elregion.sim import build, simulate
+def _run_one(scenario, preset: str, quiet: bool, label: str, *, meshes: bool = False,
+             cache=None):
+    from elregion.assembly import build
+    from elregion.progress import Progress
+    from elregion.sim import simulate
 
-    setup = build(scenario, preset)
+    setup = build(scenario, preset, cache=cache)
     if meshes:  # the HTML needs them: a missing mesh is bad input, found before the run
         setup.robot.visual_model()
-    progress = _Progress(label, not quiet)
-    try:
+    with Progress(label, int(round(scenario.duration / scenario.dt)), enabled=not quiet,
+                  unit="sample", check=_Interrupts.check) as progress:
         result = simulate(setup, progress=progress)
-    finally:
-        progress.close()
     return setup, result
 
 
@@ -201,7 +167,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.json != "-" and not args.quiet:
         print(_metrics_text(report))
     if args.out:
-        from elregion.sim import save_result
+        from elregion.runfile import save_result
 
         save_result(result, args.out)
     if args.plots:
@@ -250,22 +216,25 @@ def _metrics_text(report: dict) -> str:
 def _cmd_compare(args: argparse.Namespace) -> int:
     import dataclasses
 
+    from elregion.assembly import DiscoveryCache
     from elregion.config import scenario_to_dict
-    from elregion.controllers import CONTROLLERS
     from elregion.exceptions import InvalidParameter
     from elregion.io import check_output_path, write_json
+    from elregion.registry import available_controllers, controller_spec
 
     check_output_path(args.json, what="--json")
     names = [c for c in args.controllers.split(",") if c]
-    unknown = [c for c in names if c not in CONTROLLERS]
-    if unknown or not names:
+    if not names:
         raise InvalidParameter("--controllers", args.controllers,
-                               f"a comma-separated list of {', '.join(CONTROLLERS)}")
+                               f"a comma-separated list of {', '.join(available_controllers())}")
+    for name in names:
+        controller_spec(name)  # an unknown name is refused before any run
     scenario, preset = _scenario_from_args(args)
+    cache = DiscoveryCache()  # one search of the singular sets for every controller
     results = []
     for name in names:
         sc = dataclasses.replace(scenario, controller=name)
-        _, result = _run_one(sc, preset, args.quiet, f"compare {name}")
+        _, result = _run_one(sc, preset, args.quiet, f"compare {name}", cache=cache)
         results.append({"controller": name, "metrics": result.metrics()})
     data = {"scenario": {"preset": preset, **scenario_to_dict(scenario)}, "results": results}
     if args.json:
@@ -313,7 +282,7 @@ def _compare_table(scenario, preset: str, results: list[dict]) -> str:
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from elregion.io import check_output_path
-    from elregion.sim import load_result
+    from elregion.runfile import load_result
     from elregion.viz.plots import plot_run
 
     check_output_path(args.plots, what="--plots", directory=True)
@@ -335,11 +304,13 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     sub.required = True
 
-    from elregion.controllers import CONTROLLERS
+    from elregion.registry import BUILTIN_CONTROLLERS, available_controllers
 
     sim = sub.add_parser("simulate", help="run one closed-loop simulation")
     _add_scenario_options(sim)
-    sim.add_argument("--controller", choices=CONTROLLERS, help="controller (default: afrbc)")
+    sim.add_argument("--controller", choices=available_controllers(), metavar="NAME",
+                     help="a registered controller: "
+                          f"{', '.join(available_controllers())} (default: afrbc)")
     out = sim.add_argument_group("output")
     out.add_argument("--json", metavar="FILE|-", help="write the metrics as JSON ('-': stdout)")
     out.add_argument("--out", metavar="FILE.npz", help="save the whole run (NPZ)")
@@ -350,8 +321,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     cmp_ = sub.add_parser("compare", help="run several controllers on one scenario")
     _add_scenario_options(cmp_)
-    cmp_.add_argument("--controllers", default=",".join(CONTROLLERS), metavar="a,b,...",
-                      help=f"controllers to compare (default: {','.join(CONTROLLERS)})")
+    cmp_.add_argument("--controllers", default=",".join(BUILTIN_CONTROLLERS),
+                      metavar="a,b,...",
+                      help=f"controllers to compare (default: {','.join(BUILTIN_CONTROLLERS)})")
     cmp_.add_argument("--json", metavar="FILE|-", help="write the results as JSON ('-': stdout)")
     cmp_.add_argument("--quiet", action="store_true", help="no progress bars")
     cmp_.set_defaults(func=_cmd_compare)
@@ -400,6 +372,7 @@ class _Interrupts:
 
     @classmethod
     def check(cls) -> None:
+        """Raise KeyboardInterrupt if a Ctrl-C was seen (and perhaps swallowed)."""
         if cls.seen:
             raise KeyboardInterrupt
 

@@ -14,6 +14,7 @@ __all__ = [
     "ElregionError",
     "FloatingBaseError",
     "FrameNotFound",
+    "InvalidMeasurement",
     "InvalidOutputPath",
     "InvalidParameter",
     "MalformedURDF",
@@ -49,6 +50,13 @@ class InvalidParameter(ElregionError, ValueError):
         self.value = value
         self.expected = expected
         super().__init__(f"invalid {name}={value!r}: expected {expected}")
+
+
+class InvalidMeasurement(InvalidParameter):
+    """A measured sample (t, q or dq) given to a controller is not finite or has a wrong shape.
+
+    The controller's state is unchanged by the call that raised it.
+    """
 
 
 class ConfigError(ElregionError, ValueError):

@@ -38,24 +38,30 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from elregion.exceptions import InvalidParameter
 
+if TYPE_CHECKING:
+    from elregion.regions import TaskSpaceRegion
+
 __all__ = [
     "JointPush",
-    "region_push_factor",
     "TaskPull",
-    "TaskRegionShape",
+    "check_order",
     "internal_task_potential",
     "joint_push",
+    "region_push",
+    "region_push_factor",
     "task_pull",
     "tracking_potential",
 ]
 
 
-def _check_order(N: int) -> None:
+def check_order(N: int) -> None:
+    """Refuse an order N of the potentials that is not an even integer ≥ 2."""
     if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 2 or N % 2:
         raise InvalidParameter("N", N, "an even integer >= 2 (paper Sec. III)")
 
@@ -94,6 +100,35 @@ def region_push_factor(rho: float, scale: float, coefficient: float, alpha_s: fl
         alpha_s * coefficient / N * fn1 * f
 
 
+def region_push(rho: float, grad: np.ndarray, scale: float, coefficient: float, *,
+                alpha_s: float, N: int, push_max: float = math.inf
+                ) -> tuple[np.ndarray, float, bool]:
+    """One region's push ∂P/∂q = factor · ∂ρ/∂q, capped at ``push_max``, and its potential.
+
+    Args:
+        rho: Normalised distance ρ ≥ 0.
+        grad: ∂ρ/∂q, shape (n,) [1/rad].
+        scale: s of f = s (1/ρ² − 1).
+        coefficient: β or η, > 0.
+        alpha_s: α_s > 0.
+        N: Even order ≥ 2.
+        push_max: Cap on ‖push‖ [rad/s] (``inf``: the paper's uncapped push).
+
+    Returns:
+        The push, shape (n,) (zero outside the region), the potential, and whether it was
+        capped. A capped push along one joint is still a gradient (of a potential with a linear
+        tail); a capped push along a varying direction is not.
+    """
+    factor, potential = region_push_factor(rho, scale, coefficient, alpha_s, N)
+    if potential == 0.0:
+        return np.zeros(len(grad)), 0.0, False
+    g = factor * grad
+    norm = math.sqrt(float(g @ g))
+    if norm > push_max:
+        return g * (push_max / norm), potential, True
+    return g, potential, False
+
+
 def joint_push(
     rho: Sequence[float],
     grad_rho: Sequence[np.ndarray],
@@ -115,7 +150,7 @@ def joint_push(
         N: Even order ≥ 2.
         push_max: Cap on each region's ‖push‖ [rad/s] (``inf``: the paper's uncapped push).
     """
-    _check_order(N)
+    check_order(N)
     n = len(grad_rho[0]) if len(grad_rho) else 0
     push = np.zeros(n)
     potential = 0.0
@@ -125,14 +160,9 @@ def joint_push(
     for i in range(k):
         r = max(float(rho[i]), 1e-12)
         f_all[i] = scales[i] * (1.0 / (r * r) - 1.0)
-        factor, pot = region_push_factor(r, scales[i], coefficients[i], alpha_s, N)
-        if pot == 0.0:
-            continue
-        g = factor * grad_rho[i]
-        norm = float(np.sqrt(g @ g))
-        if norm > push_max:
-            g = g * (push_max / norm)
-            capped[i] = True
+        g, pot, capped[i] = region_push(r, np.asarray(grad_rho[i], dtype=float), scales[i],
+                                        coefficients[i], alpha_s=alpha_s, N=N,
+                                        push_max=push_max)
         push += g
         potential += pot
     return JointPush(push=push, potential=potential, rho=np.asarray(rho, dtype=float), f=f_all,
@@ -168,35 +198,8 @@ def tracking_potential(
     return potential, grad, f_e
 
 
-@dataclass(frozen=True)
-class TaskRegionShape:
-    """An internal task-space singular region (18)–(19).
-
-    Attributes:
-        center: Reference point x_r [m] along the task's translation axes, shape (mp,).
-        a: Radius of the region [m] (tracking is off inside it).
-        a_r: Radius of the transition region [m], a_r > a.
-        Ni: Even order of the region functions.
-    """
-
-    center: np.ndarray
-    a: float
-    a_r: float
-    Ni: int = 2
-
-    def __post_init__(self) -> None:
-        if not (0 < self.a < self.a_r):
-            raise InvalidParameter("task region radii", (self.a, self.a_r), "0 < a < a_r [m]")
-        _check_order(self.Ni)
-
-    @property
-    def c(self) -> float:
-        """(a^Ni − a_r^Ni)/a_r^Ni: the value of f_IR on the internal region's boundary."""
-        return (self.a**self.Ni - self.a_r**self.Ni) / self.a_r**self.Ni
-
-
 def internal_task_potential(
-    x: np.ndarray, region: TaskRegionShape, k_x: float, *, N: int = 2
+    x: np.ndarray, region: TaskSpaceRegion, k_x: float, *, N: int = 2
 ) -> tuple[float, np.ndarray, float]:
     """P_I (20) of one internal region, its gradient ∂P_I/∂x (30, with ∂f_IR) and P_I^out.
 
@@ -246,7 +249,7 @@ def task_pull(
     dx: np.ndarray,
     x_pos: np.ndarray,
     position_rows: np.ndarray,
-    regions: Sequence[TaskRegionShape],
+    regions: Sequence[TaskSpaceRegion],
     k_p: float,
     k_x: Sequence[float],
     *,

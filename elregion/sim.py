@@ -7,55 +7,29 @@ adds viscous and smooth Coulomb friction, an external torque τ_e and the torque
 non-finite state or torque stops the run: the result keeps everything up to that sample and says
 ``diverged``.
 
-:func:`build` turns a :class:`~elregion.config.Scenario` into the pieces (robot, singular sets,
-regions, trajectory, controller); :func:`simulate` runs them and returns a
-:class:`SimulationResult`, which plots, HTML export and the CLI only read.
+:func:`simulate` runs the pieces :func:`elregion.assembly.build` made and returns a frozen
+:class:`SimulationResult`, which plots, HTML export and the CLI only read. The simulator knows
+no controller: it calls ``compute`` and ``advance`` (:mod:`elregion.controllers.base`) and
+records the channels the controller declares.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from elregion.config import (
-    RegionParams,
-    Scenario,
-    TaskSpaceParams,
-    per_joint,
-    scenario_to_dict,
-    validate_scenario,
-)
-from elregion.controllers import make_controller
-from elregion.controllers.base import Controller
-from elregion.exceptions import InvalidParameter
-from elregion.potentials import TaskRegionShape
-from elregion.robot import Robot
-from elregion.singularity import (
-    SingularityMeasure,
-    SingularityReport,
-    find_singular_sets,
-    make_regions,
-)
-from elregion.trajectories import (
-    JointTrajectory,
-    ReferenceSamples,
-    make_trajectory,
-    sample_reference,
-)
+from elregion.assembly import Setup
+from elregion.config import scenario_to_dict
+from elregion.controllers.base import Channel
+from elregion.params import per_joint
+from elregion.singularity import SingularityMeasure
+from elregion.trajectories import ReferenceSamples, sample_reference
 
-__all__ = [
-    "Setup",
-    "SimulationResult",
-    "build",
-    "load_result",
-    "load_robot",
-    "save_result",
-    "simulate",
-]
+__all__ = ["DIVERGENCE_SPEED", "SimulationResult", "simulate"]
 
 DIVERGENCE_SPEED = 1e4  # [rad/s]: a joint faster than this has left physics behind
 
@@ -78,14 +52,18 @@ class SimulationResult:
         tau_cmd: Commanded torque before saturation [N·m], shape (k, n).
         gravity: True gravity torque G(q) [N·m], shape (k, n).
         s: Singularity measure s(q), shape (k,).
-        rho: Normalised distance to each region (< 1 inside), shape (k, r).
-        coefficients: Tuned β/η of each region (AFRBC), shape (k, r).
-        k_p: Tuned k_p, shape (k,).
-        k_x: Tuned k_x of each internal task region, shape (k, ri).
-        theta_norm: ‖Θ̂‖, shape (k,).
-        region_kinds: ``external``/``internal`` of each region; region_names their sets.
+        rho: Normalised distance to each singular region (< 1 inside), shape (k, r).
+        region_kinds: ``external``/``internal`` of each region; region_names what it surrounds.
         torque_limit: Applied torque limits [N·m], shape (n,).
         position_axes: Unit rows of the task's translation axes in the world, shape (mp, 3).
+        channels: What the controller logged: name → array of shape (k, *channel shape), NaN
+            where it logged nothing.
+        channel_info: name → :class:`~elregion.controllers.base.Channel` (shape, unit, doc).
+        region_radii: Joint-space radius b of each region [rad], shape (r,).
+        region_bands: For a planar task, the smallest and largest tool distance from
+            ``base_point`` inside each region [m], shape (r, 2) (NaN where not drawn).
+        push_bands: The same for the controller's push regions ((1 + push_margin)·b).
+        base_point: World position of the first joint [m], shape (3,).
         orientation_error: Angle of R R_dᵀ [rad] of a pose task, shape (k,); None for a
             position task.
         diverged: Whether the run was stopped by a non-finite or runaway state.
@@ -113,19 +91,20 @@ class SimulationResult:
     gravity: np.ndarray
     s: np.ndarray
     rho: np.ndarray
-    coefficients: np.ndarray
-    k_p: np.ndarray
-    k_x: np.ndarray
-    theta_norm: np.ndarray
     region_kinds: tuple[str, ...]
     region_names: tuple[str, ...]
     torque_limit: np.ndarray
     position_axes: np.ndarray
+    channels: Mapping[str, np.ndarray] = field(default_factory=dict)
+    channel_info: Mapping[str, Channel] = field(default_factory=dict)
+    region_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    region_bands: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    push_bands: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    base_point: np.ndarray = field(default_factory=lambda: np.zeros(3))
     orientation_error: np.ndarray | None = None
     diverged: bool = False
     diverged_at: float | None = None
     wall_time: float = 0.0
-    extra: dict = field(default_factory=dict)
 
     @property
     def dt(self) -> float:
@@ -139,6 +118,10 @@ class SimulationResult:
             return np.zeros(len(self.t), dtype=bool)
         return np.any(self.rho < 1.0, axis=1)
 
+    def channel(self, name: str) -> np.ndarray | None:
+        """The logged channel ``name``, or None if the controller does not log it."""
+        return self.channels.get(name)
+
     def metrics(self) -> dict:
         """The metrics of :func:`elregion.metrics.compute_metrics`."""
         from elregion.metrics import compute_metrics
@@ -146,163 +129,18 @@ class SimulationResult:
         return compute_metrics(self)
 
 
-@dataclass
-class Setup:
-    """The pieces of one simulation, built from a scenario by :func:`build`."""
-
-    scenario: Scenario
-    preset: str
-    robot: Robot
-    model: Robot
-    report: SingularityReport
-    regions: list
-    task_regions: list[TaskRegionShape]
-    trajectory: JointTrajectory
-    controller: Controller
-    q0: np.ndarray
-    dq0: np.ndarray
-    torque_limit: np.ndarray
-
-
-_REPORT_CACHE: dict[tuple, SingularityReport] = {}
-
-
-def load_robot(scenario: Scenario) -> Robot:
-    """The plant of a scenario (a URDF file or a robot name; default: the exoskeleton)."""
-    if scenario.urdf:
-        return Robot.from_urdf(scenario.urdf, frame=scenario.frame, task=scenario.task,
-                               lock=scenario.lock, length=scenario.length)
-    return Robot.from_name(scenario.robot or "exo2dof", frame=scenario.frame, task=scenario.task,
-                           lock=scenario.lock, length=scenario.length)
-
-
-def singular_sets(robot: Robot, scenario: Scenario) -> SingularityReport:
-    """The robot's singular sets (cached per robot, task and discovery settings)."""
-    sp = scenario.singularities
-    key = (str(robot.urdf_path), robot.frame, robot.task.kind, tuple(robot.joint_names),
-           robot.task.length, sp.measure, sp.samples, sp.seed)
-    if key not in _REPORT_CACHE:
-        _REPORT_CACHE[key] = find_singular_sets(robot, measure=sp.measure, samples=sp.samples,
-                                                seed=sp.seed)
-    return _REPORT_CACHE[key]
-
-
-def task_regions_of(report: SingularityReport, params: TaskSpaceParams) -> list[TaskRegionShape]:
-    """Internal task-space regions (18)–(19) of the internal sets with a compact image."""
-    if not params.internal_regions:
-        return []
-    shapes = []
-    for s in report.sets:
-        if s.kind == "internal" and s.task_region is not None:
-            a = s.task_region.radius + params.internal_margin
-            shapes.append(TaskRegionShape(center=s.task_region.center, a=a,
-                                          a_r=a + params.transition, Ni=params.Ni))
-    return shapes
-
-
-def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = None) -> Setup:
-    """Build every piece of a simulation from ``scenario``.
-
-    Raises:
-        ElregionError subclasses for a bad robot, trajectory, q0 or parameter.
-    """
-    # Validated again: a Scenario changed with dataclasses.replace skipped the checks.
-    scenario = validate_scenario(scenario)
-    robot = robot if robot is not None else load_robot(scenario)
-    report = singular_sets(robot, scenario)
-    rp: RegionParams = scenario.regions
-    # The singular regions (metrics, flags) have radius b; the controller's push may reach a
-    # little further (push_margin), so the arm can settle outside a region.
-    regions = make_regions(robot, report, b_external=rp.b_external, b_internal=rp.b_internal,
-                           normalized=rp.normalized)
-    grow = 1.0 + rp.push_margin
-    control_regions = regions if rp.push_margin == 0 else make_regions(
-        robot, report, b_external=rp.b_external * grow, b_internal=rp.b_internal * grow,
-        normalized=rp.normalized)
-    task_regions = task_regions_of(report, scenario.task_space)
-    trajectory = make_trajectory(robot, scenario.trajectory)
-    if scenario.trajectory.kind != "paper51" and scenario.trajectory.center is None:
-        # Its swing about q_home, moved to a centre from which all of it keeps clear.
-        center = nonsingular_center(robot, regions, swing=trajectory, task_regions=task_regions)
-        trajectory = make_trajectory(robot, scenario.trajectory, center=center)
-    q_d0, _, _ = trajectory(0.0)
-    q0 = robot.check_configuration(q_d0 if scenario.q0 is None else scenario.q0, "q0")
-    dq0 = np.zeros(robot.n) if scenario.dq0 is None else np.atleast_1d(
-        np.asarray(scenario.dq0, dtype=float))
-    if dq0.shape != (robot.n,):
-        raise InvalidParameter("dq0", dq0.tolist(), f"{robot.n} values [rad/s]")
-    limit = robot.effort if scenario.plant.torque_limit is None else per_joint(
-        scenario.plant.torque_limit, robot.n, "plant.torque_limit")
-    model = robot.with_mass_scale(1.0 + scenario.mass_error) if scenario.mass_error else robot
-    if model is robot:
-        model = robot.with_mass_scale(1.0)  # its own Pinocchio data: never shares the plant's
-    lo, hi = trajectory.span()
-    q_range = np.stack([np.maximum(lo - 0.3, robot.sample_lower),
-                        np.minimum(hi + 0.3, robot.sample_upper)], axis=1)
-    q_range[:, 1] = np.maximum(q_range[:, 1], q_range[:, 0] + 1e-3)
-    controller = make_controller(scenario.controller, scenario, model, control_regions,
-                                 task_regions, q_range=q_range, torque_limit=limit)
-    return Setup(scenario, preset, robot, model, report, regions, task_regions, trajectory,
-                 controller, q0, dq0, limit)
-
-
-def nonsingular_center(robot: Robot, regions: list, clearance: float = 1.5,
-                       swing: JointTrajectory | None = None,
-                       task_regions: list[TaskRegionShape] | None = None) -> np.ndarray:
-    """A configuration near ``robot.q_home`` at least ``clearance`` region radii from every set.
-
-    The default trajectory of a robot given by its URDF alone swings around it, so that the
-    run starts outside the singular regions (a UR5's zero posture is singular twice over).
-    With ``swing``, the trajectory to be moved there, the whole swing (its offsets from its
-    centre, sampled over the slowest joint's period) must keep the clearance, not only the
-    centre; and its tool must keep out of every internal task region (distance / a_r counts as
-    ρ there).
-    """
-    q_home = robot.q_home
-    lo = np.minimum(robot.sample_lower + 0.1, q_home)
-    hi = np.maximum(robot.sample_upper - 0.1, q_home)
-    offsets = np.zeros((1, robot.n))
-    if swing is not None:
-        omega = swing.omega[(swing.omega > 0) & (swing.amplitude != 0)]
-        t = np.zeros(1)  # nothing moves: it holds at centre + a·sin(φ)
-        if omega.size:
-            # Over the slowest joint's period, at least 24 samples per period of the fastest.
-            count = int(min(24 * np.ceil(omega.max() / omega.min()), 240))
-            t = np.linspace(0.0, 2 * np.pi / float(omega.min()), count, endpoint=False)
-        offsets = swing(t)[0].reshape(-1, robot.n) - swing.center
-
-    S = robot.task.position_axes
-    shapes = list(task_regions or [])
-
-    def clear(q: np.ndarray, floor: float = -np.inf) -> float:
-        """The swing's smallest clearance; once it is at or below ``floor``, that is enough."""
-        worst = np.inf
-        for p in q + offsets:
-            worst = min(worst, min((r.rho(p) for r in regions), default=np.inf))
-            if shapes:
-                x = S @ robot.frame_pose(p)[0]
-                worst = min(worst, min(float(np.linalg.norm(x - t.center)) / t.a_r
-                                       for t in shapes))
-            if worst <= floor:
-                break
-        return worst
-
-    if clear(q_home) >= clearance:
-        return q_home.copy()
-    rng = np.random.default_rng(0)
-    best, best_clear = q_home.copy(), clear(q_home)
-    for radius in np.linspace(0.1, 1.5, 15):
-        candidates = np.clip(q_home + rng.uniform(-radius, radius, size=(64, robot.n)), lo, hi)
-        # A candidate that cannot beat the best so far need not be scored to the end.
-        scores = np.array([clear(c, floor=min(best_clear, clearance)) for c in candidates])
-        ok = np.flatnonzero(scores >= clearance)
-        if len(ok):
-            dist = np.linalg.norm(candidates[ok] - q_home, axis=1)
-            return candidates[ok[int(np.argmin(dist))]]
-        k = int(np.argmax(scores))
-        if scores[k] > best_clear:
-            best, best_clear = candidates[k], scores[k]
-    return best
+def _bands(setup: Setup, regions: list) -> np.ndarray:
+    """Tool-distance bands of the regions of a planar task (NaN rows otherwise)."""
+    robot = setup.robot
+    out = np.full((len(regions), 2), np.nan)
+    if robot.task.position_axes.shape[0] != 2:
+        return out
+    base = robot.base_point()
+    for i, region in enumerate(regions):
+        band = region.task_band(robot, base)
+        if band is not None:
+            out[i] = band
+    return out
 
 
 def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
@@ -318,6 +156,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     """
     sc = setup.scenario
     robot, controller = setup.robot, setup.controller
+    channel_info = dict(controller.channels)
     n, dt = robot.n, sc.dt
     steps = int(round(sc.duration / dt))
     t = np.arange(steps + 1) * dt
@@ -334,7 +173,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     noise_dq = rng.normal(scale=plant.noise_dq, size=(steps + 1, n)) if plant.noise_dq else None
     measure = SingularityMeasure(robot, setup.report.measure)
     regions = setup.regions
-    nr, nti = len(regions), len(setup.task_regions)
+    nr = len(regions)
     m = robot.task.dim
 
     log_q = np.full((steps + 1, n), np.nan)
@@ -348,10 +187,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     pose = robot.task.kind == "pose"
     log_rot = np.full(steps + 1, np.nan) if pose else None
     log_rho = np.full((steps + 1, nr), np.nan)
-    log_coef = np.full((steps + 1, nr), np.nan)
-    log_kp = np.full(steps + 1, np.nan)
-    log_kx = np.full((steps + 1, nti), np.nan)
-    log_theta = np.full(steps + 1, np.nan)
+    logs = {name: np.full((steps + 1, *ch.shape), np.nan) for name, ch in channel_info.items()}
 
     has_friction = bool(np.any(viscous) or np.any(coulomb))
     neg_limit = -limit
@@ -362,7 +198,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         return robot.forward_dynamics(q, v, tau)
 
     q, v = setup.q0.copy(), setup.dq0.copy()
-    controller.reset()
+    state = controller.initial_state()
     diverged, diverged_at = False, None
     last = steps
     h = dt / plant.substeps
@@ -371,7 +207,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         tk = t[k]
         qm = q if noise_q is None else q + noise_q[k]
         vm = v if noise_dq is None else v + noise_dq[k]
-        out = controller.compute(tk, qm, vm, ref.at(k))
+        out = controller.compute(tk, qm, vm, state, ref.at(k))
         tau = np.maximum(np.minimum(out.tau, limit), neg_limit)
         # Log the plant's own state (what really happened), with what the controller decided.
         # One kinematics pass gives the pose, the task coordinates and J for s(q).
@@ -384,15 +220,9 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
             log_rot[k] = robot.orientation_error(kin.R, ref.R_d[k])
         for i, region in enumerate(regions):
             log_rho[k, i] = region.rho(q)
-        lg = out.log or {}
-        if "coefficients" in lg and nr:
-            log_coef[k] = lg["coefficients"]
-        if "k_p" in lg:
-            log_kp[k] = lg["k_p"]
-        if "k_x" in lg and nti:
-            log_kx[k] = lg["k_x"]
-        if "theta_norm" in lg:
-            log_theta[k] = lg["theta_norm"]
+        for name, value in out.log.items():
+            if name in logs:
+                logs[name][k] = value
         # A sum is finite only if every term is: one check for torque and state.
         if not math.isfinite(float(out.tau_raw.sum() + q.sum() + v.sum())):
             diverged, diverged_at, last = True, float(tk), k
@@ -404,7 +234,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         applied = tau + (tau_ext if window is None or window[0] <= tk < window[1] else 0.0)
         for _ in range(plant.substeps):
             q, v = _rk4(accel, q, v, applied, h)
-        controller.integrate(out.theta_rate, dt)
+        state = controller.advance(state, out, dt)
         speed = float(np.abs(v).max())
         if not (math.isfinite(speed) and math.isfinite(float(q.sum()))) or speed > \
                 DIVERGENCE_SPEED:
@@ -435,12 +265,14 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         gravity=log_g[keep],
         s=log_s[keep],
         rho=log_rho[keep],
-        coefficients=log_coef[keep],
-        k_p=log_kp[keep],
-        k_x=log_kx[keep],
-        theta_norm=log_theta[keep],
+        channels={name: values[keep] for name, values in logs.items()},
+        channel_info=channel_info,
         region_kinds=tuple(r.kind for r in regions),
         region_names=tuple(r.describe() for r in regions),
+        region_radii=np.array([r.radius for r in regions]),
+        region_bands=_bands(setup, regions),
+        push_bands=_bands(setup, setup.control_regions),
+        base_point=robot.base_point(),
         torque_limit=limit.copy(),
         position_axes=robot.task.position_axes.copy(),
         orientation_error=None if log_rot is None else log_rot[keep],
@@ -462,65 +294,3 @@ def _rk4(accel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float
     q_new = q + (h / 6.0) * (v + 2 * v2 + 2 * v3 + v4)
     v_new = v + (h / 6.0) * (a1 + 2 * a2 + 2 * a3 + a4)
     return q_new, v_new
-
-
-# ----------------------------------------------------------------------------- saved runs
-_ARRAYS = ("t", "q", "dq", "q_d", "dq_d", "x", "x_d", "p", "p_d", "tau", "tau_cmd", "gravity",
-           "s", "rho", "coefficients", "k_p", "k_x", "theta_norm", "torque_limit",
-           "position_axes")
-
-
-def save_result(result: SimulationResult, path) -> None:
-    """Save a run as NPZ (written atomically).
-
-    Arrays ``t``, ``q``, ``dq``, ``q_d``, ``x``, ``x_d``, ``tau`` (rows = samples, SI units) and
-    the rest of :class:`SimulationResult`; ``meta`` holds the names, flags and the scenario as
-    JSON text. :func:`load_result` reads it back.
-    """
-    import json
-
-    from elregion.io import atomic_path
-
-    meta = {
-        "robot": result.robot, "controller": result.controller, "preset": result.preset,
-        "scenario": result.scenario, "joint_names": list(result.joint_names),
-        "task_axes": list(result.task_axes), "region_kinds": list(result.region_kinds),
-        "region_names": list(result.region_names), "diverged": result.diverged,
-        "diverged_at": result.diverged_at, "wall_time": result.wall_time,
-    }
-    arrays = {name: getattr(result, name) for name in _ARRAYS}
-    if result.orientation_error is not None:
-        arrays["orientation_error"] = result.orientation_error
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)
-
-
-def load_result(path) -> SimulationResult:
-    """Read a run saved by :func:`save_result`.
-
-    Raises:
-        ConfigError: The file is missing or is not an elregion run.
-    """
-    import json
-    import zipfile
-
-    from elregion.exceptions import ConfigError
-
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            meta = json.loads(str(data["meta"]))
-            arrays = {name: data[name] for name in _ARRAYS}
-            if "orientation_error" in data:  # pose tasks only
-                arrays["orientation_error"] = data["orientation_error"]
-    except FileNotFoundError:
-        raise ConfigError(f"run file not found: {path}") from None
-    except (KeyError, ValueError, OSError, zipfile.BadZipFile) as e:
-        raise ConfigError(f"{path} is not an elregion run (NPZ from `elregion simulate --out`):"
-                          f" {e}") from None
-    return SimulationResult(
-        robot=meta["robot"], controller=meta["controller"], preset=meta["preset"],
-        scenario=meta["scenario"], joint_names=tuple(meta["joint_names"]),
-        task_axes=tuple(meta["task_axes"]), region_kinds=tuple(meta["region_kinds"]),
-        region_names=tuple(meta["region_names"]), diverged=meta["diverged"],
-        diverged_at=meta["diverged_at"], wall_time=meta["wall_time"], **arrays,
-    )

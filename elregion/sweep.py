@@ -54,7 +54,7 @@ import threading
 import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -151,15 +151,9 @@ class GridParam:
 
 def _leaf_fields() -> dict[str, dict]:
     """Every settable scenario key (dotted for nested sections) → its field metadata."""
-    out: dict[str, dict] = {}
-    defaults = Scenario()
-    for f in fields(Scenario):
-        if "kind" in f.metadata:
-            out[f.name] = dict(f.metadata)
-        else:
-            for g in fields(getattr(defaults, f.name)):
-                out[f"{f.name}.{g.name}"] = dict(g.metadata)
-    return out
+    from elregion.config import leaf_fields
+
+    return leaf_fields()
 
 
 _NULL_WORDS = ("null", "none")
@@ -465,7 +459,8 @@ def run_one(spec: RunSpec) -> dict:
         :data:`METRICS`, ``diverged_at_s`` (None unless diverged), ``run_time_s`` (build +
         simulate [s]), ``status`` and ``error`` (empty for ok rows).
     """
-    from elregion.sim import build, load_robot, simulate
+    from elregion.assembly import build, load_robot
+    from elregion.sim import simulate
 
     start = time.perf_counter()
     row: dict[str, Any] = {"seed": None, "q0_rad": None, **dict.fromkeys(METRICS),

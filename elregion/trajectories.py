@@ -13,8 +13,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from elregion.config import TrajectoryParams
 from elregion.exceptions import InvalidParameter
+from elregion.params import TrajectoryParams
 from elregion.robot import Robot
 
 __all__ = [

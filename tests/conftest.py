@@ -92,6 +92,55 @@ def fd_gradient(fun, q: np.ndarray, h: float = 1e-6) -> np.ndarray:
     return g
 
 
+def scenario(config: str | None = None, preset: str | None = None, **overrides):
+    """A bundled scenario (by config stem, default the exoskeleton) with dotted overrides.
+
+    Keys with ``__`` stand for dots: ``scenario(afrbc__gamma=5.0)`` sets ``afrbc.gamma``.
+    """
+    from elregion.config import apply_overrides, load_scenario
+
+    path = None if config is None else ROOT / "configs" / f"{config}.yaml"
+    sc, _ = load_scenario(path, preset)
+    if overrides:
+        sc = apply_overrides(sc, {k.replace("__", "."): v for k, v in overrides.items()})
+    return sc
+
+
+@pytest.fixture(scope="session")
+def discovery_cache():
+    """One search of each robot's singular sets for the whole test session."""
+    from elregion.assembly import DiscoveryCache
+
+    return DiscoveryCache()
+
+
+@pytest.fixture(scope="session")
+def build(discovery_cache):
+    """``build(scenario)`` sharing the session's discovery cache."""
+    from elregion.assembly import build as build_setup
+
+    def _build(sc, preset: str = "test", **kwargs):
+        return build_setup(sc, preset, cache=discovery_cache, **kwargs)
+
+    return _build
+
+
+@pytest.fixture(scope="session")
+def report_of():
+    """``report_of(robot)``: its singular sets (default discovery), found once per session."""
+    from elregion.discovery import find_singular_sets
+
+    found: dict = {}
+
+    def _report(robot: Robot):
+        key = (str(robot.urdf_path), robot.frame, robot.task.kind, tuple(robot.joint_names))
+        if key not in found:
+            found[key] = find_singular_sets(robot)
+        return found[key]
+
+    return _report
+
+
 @pytest.fixture(scope="session")
 def exo() -> Robot:
     return Robot.from_urdf(EXO_URDF)

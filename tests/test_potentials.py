@@ -9,12 +9,12 @@ from hypothesis import strategies as st
 
 from elregion.exceptions import InvalidParameter
 from elregion.potentials import (
-    TaskRegionShape,
     internal_task_potential,
     joint_push,
     task_pull,
     tracking_potential,
 )
+from elregion.regions import TaskSpaceRegion
 from tests.conftest import fd_gradient as fd
 
 
@@ -136,7 +136,7 @@ def test_tracking_potential_minimum_at_the_target() -> None:
 
 
 # ----------------------------------------------------------------------------- internal task region
-REGION = TaskRegionShape(center=np.array([0.0, 0.0]), a=0.1, a_r=0.14)
+REGION = TaskSpaceRegion(center=np.array([0.0, 0.0]), a=0.1, a_r=0.14)
 
 
 @given(st.floats(-0.3, 0.3), st.floats(-0.3, 0.3))
@@ -160,7 +160,7 @@ def test_internal_potential_gradient_and_levels(a, b) -> None:
 
 def test_task_region_radii_are_checked() -> None:
     with pytest.raises(InvalidParameter, match="a < a_r"):
-        TaskRegionShape(center=np.zeros(2), a=0.2, a_r=0.1)
+        TaskSpaceRegion(center=np.zeros(2), a=0.2, a_r=0.1)
 
 
 # ----------------------------------------------------------------------- combination (22), (28)

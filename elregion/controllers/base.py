@@ -1,23 +1,61 @@
-"""The controller interface shared by AFRBC and the baselines.
+"""The controller contract: a pure output function and an explicit state.
 
-A controller maps a measured state and the reference to a joint torque. Adaptive controllers
-also give the rate of their parameters Θ̂ (the adaptation law as a state derivative, as in
-python-control's adaptive examples): :meth:`Controller.compute` returns both, the simulator
-integrates the rate, and :meth:`Controller.step` does the same for a real-time loop.
+Every controller, built-in or registered by a user, has the same four calls::
+
+    ctrl.set_trajectory(trajectory)         # what to track
+    state = ctrl.initial_state()            # the controller's memory, as a value
+    out = ctrl.compute(t, q, dq, state)     # pure: changes neither ctrl nor state
+    state = ctrl.advance(state, out, dt)    # the next state: Θ̂ integrated, filters updated
+
+``compute`` returns an :class:`Output` whose ``tau`` [N·m] is the torque to apply. Called twice
+with the same arguments it gives bit-identical results, however often it is asked, so a query
+can never change what the arm receives. Everything that carries over from one sample to the
+next — adaptive parameters, filters, the side a push points to — lives in the state, which
+``advance`` alone moves forward (python-control's ``NonlinearIOSystem`` keeps its update law
+apart from its output in the same way). The simulator calls ``compute`` then ``advance`` once
+per control period.
+
+On hardware, :meth:`Controller.step` does both from measured samples, keeping the state inside
+the controller: it advances the previous sample's state by the time since it, then computes.
+
+Each controller declares the signals it logs (:attr:`Controller.channels`: name → shape, unit,
+doc); ``compute`` puts their values in ``Output.log`` and the simulator records them as
+``result.channels[name]``.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from elregion.exceptions import InvalidParameter
+from elregion.exceptions import InvalidMeasurement, InvalidParameter
 from elregion.robot import Robot
 from elregion.trajectories import JointTrajectory, Reference, sample_reference
 
-__all__ = ["Controller", "Output"]
+__all__ = ["Channel", "Controller", "Output"]
+
+_NO_LOG: Mapping[str, Any] = {}
+
+
+@dataclass(frozen=True)
+class Channel:
+    """A signal a controller logs at every sample.
+
+    Attributes:
+        shape: Shape of one sample's value: ``()`` for a scalar, ``(k,)`` for a vector.
+        unit: Its unit (``"N·m"``, ``"rad/s"``, ``"-"``).
+        doc: What it is, in a few words (plot labels use it).
+        labels: Names of the components of a vector channel (joint or region names), if any.
+    """
+
+    shape: tuple[int, ...]
+    unit: str
+    doc: str
+    labels: tuple[str, ...] = ()
 
 
 class Output(NamedTuple):
@@ -26,23 +64,30 @@ class Output(NamedTuple):
     Attributes:
         tau: Torque to apply [N·m], saturated at the torque limits, shape (n,).
         tau_raw: Torque before saturation [N·m], shape (n,).
-        theta_rate: dΘ̂/dt of an adaptive controller (same shape as Θ̂), else None.
-        log: Named scalars or small arrays worth logging (tuned coefficients, ...).
+        log: Values of the declared channels (name → scalar or array).
+        update: What :meth:`Controller.advance` needs to form the next state (the adaptation
+            rate, the filters' new values, ...); controller-specific, None for a stateless one.
     """
 
     tau: np.ndarray
     tau_raw: np.ndarray
-    theta_rate: np.ndarray | None = None
-    log: dict | None = None
+    log: Mapping[str, Any] = _NO_LOG
+    update: Any = None
 
 
 class Controller(ABC):
     """Base class of every controller.
 
+    Subclasses implement :meth:`compute` and, if they have memory, :meth:`initial_state` and
+    :meth:`advance`. A stateless controller keeps the defaults (its state is ``None``).
+
     Args:
         model: The robot model the controller believes in (it may have a mass error); the
             controller never sees the plant.
         torque_limit: Saturation of the output [N·m], shape (n,) (default: the URDF effort).
+
+    Raises:
+        InvalidParameter: The task cannot be tracked by this robot (m > n), or a bad limit.
     """
 
     name = "controller"
@@ -56,81 +101,129 @@ class Controller(ABC):
                                    f"{model.n} limits > 0 [N·m]")
         self.torque_limit = limit
         self._neg_limit = -limit
-        self.theta: np.ndarray | None = None
         self._trajectory: JointTrajectory | None = None
-        self._last_t: float | None = None
-        self._last_rate: np.ndarray | None = None
+        self._state: Any = None
+        self._last: tuple[float, Output] | None = None
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(robot={self.model.name!r}, n={self.model.n})"
 
-    # -------------------------------------------------------------- the interface
+    # -------------------------------------------------------------- the contract
+    @property
+    def channels(self) -> Mapping[str, Channel]:
+        """The signals :meth:`compute` logs (name → :class:`Channel`); none by default."""
+        return {}
+
+    def initial_state(self) -> Any:
+        """The state before the first sample (None for a stateless controller)."""
+        return None
+
     @abstractmethod
-    def compute(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> Output:
-        """Torque (and parameter rate) at a measured state.
+    def compute(self, t: float, q: np.ndarray, dq: np.ndarray, state: Any,
+                ref: Reference | None = None) -> Output:
+        """The output at a measured state; pure (changes neither the controller nor ``state``).
 
         Args:
             t: Time [s].
             q: Measured joint positions [rad], shape (n,).
             dq: Measured joint velocities [rad/s], shape (n,).
-            ref: The reference at ``t``.
+            state: From :meth:`initial_state` or :meth:`advance`.
+            ref: The reference at ``t``; None: from the trajectory of :meth:`set_trajectory`
+                (the simulator passes the reference it sampled in advance, the same values).
         """
 
-    def reset(self) -> None:
-        """Forget the internal state (adaptive parameters, filters)."""
-        self._last_t = None
-        self._last_rate = None
+    def advance(self, state: Any, out: Output, dt: float) -> Any:
+        """The state after the sample ``out`` was computed from, ``dt`` [s] later."""
+        return state
 
-    def torque(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> np.ndarray:
-        """The saturated torque [N·m] of :meth:`compute`."""
-        return self.compute(t, q, dq, ref).tau
+    # -------------------------------------------------------------- helpers for subclasses
+    def set_trajectory(self, trajectory: JointTrajectory) -> None:
+        """The trajectory to track; forgets the state :meth:`step` kept."""
+        self._trajectory = trajectory
+        self.reset()
 
-    def parameter_rate(self, t: float, q: np.ndarray, dq: np.ndarray,
-                       ref: Reference) -> np.ndarray | None:
-        """dΘ̂/dt of :meth:`compute` (None for a non-adaptive controller)."""
-        return self.compute(t, q, dq, ref).theta_rate
+    @property
+    def trajectory(self) -> JointTrajectory | None:
+        """The trajectory set with :meth:`set_trajectory`, or None."""
+        return self._trajectory
 
-    def integrate(self, rate: np.ndarray | None, dt: float) -> None:
-        """Advance the adaptive parameters by one explicit step: Θ̂ ← Θ̂ + dt·rate."""
-        if rate is not None and self.theta is not None:
-            self.theta = self.theta + dt * rate
+    def reference(self, t: float) -> Reference:
+        """The task-space reference of the trajectory at time ``t`` [s].
+
+        Raises:
+            InvalidParameter: No trajectory was set.
+        """
+        if self._trajectory is None:
+            raise InvalidParameter("trajectory", None, "a trajectory set with set_trajectory()")
+        return sample_reference(self.model, self._trajectory, np.array([float(t)])).at(0)
+
+    def check_measurement(self, t: float, q: np.ndarray, dq: np.ndarray
+                          ) -> tuple[float, np.ndarray, np.ndarray]:
+        """``t`` as a float, ``q`` and ``dq`` as float arrays of shape (n,), all finite.
+
+        Raises:
+            InvalidMeasurement: A value is missing, not finite or of the wrong shape.
+        """
+        n = self.model.n
+        try:
+            t = float(t)
+            q = np.asarray(q, dtype=float)
+            dq = np.asarray(dq, dtype=float)
+        except (TypeError, ValueError) as e:
+            raise InvalidMeasurement("sample", (t, q, dq), "a time [s] and two arrays of "
+                                     f"{n} numbers") from e
+        if not np.isfinite(t):
+            raise InvalidMeasurement("t", t, "a finite time [s]")
+        for name, v, unit in (("q", q, "rad"), ("dq", dq, "rad/s")):
+            if v.shape != (n,):
+                raise InvalidMeasurement(name, v.shape, f"shape ({n},) [{unit}]")
+            if not np.all(np.isfinite(v)):
+                raise InvalidMeasurement(name, v.tolist(), f"{n} finite values [{unit}]")
+        return t, q, dq
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """Clip a torque to the limits."""
         return np.maximum(np.minimum(tau, self.torque_limit), self._neg_limit)
 
     # -------------------------------------------------------------- real-time use
-    def set_trajectory(self, trajectory: JointTrajectory) -> None:
-        """The trajectory :meth:`step` tracks."""
-        self._trajectory = trajectory
-        self.reset()
+    def reset(self) -> None:
+        """Forget the state that :meth:`step` keeps (the next call starts afresh)."""
+        self._state = None
+        self._last = None
 
     def step(self, t: float, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """One control step on a measured state, as a real-time loop on hardware calls it.
 
-        The reference comes from :meth:`set_trajectory`; the adaptive parameters are integrated
-        over the time since the previous call and kept inside the controller.
+        The state of the previous call is advanced by the time since it (the update law of
+        that sample over the interval, as the simulator does), then the torque is computed.
 
         Args:
-            t: Time [s] (monotonic).
+            t: Time [s], not before the previous call's.
             q: Measured joint positions [rad], shape (n,).
             dq: Measured joint velocities [rad/s], shape (n,).
 
         Returns:
             The torque to send [N·m], shape (n,).
+
+        Raises:
+            InvalidMeasurement: ``t``, ``q`` or ``dq`` is not finite, has the wrong shape, or
+                ``t`` runs backwards. The controller's state is left exactly as it was, so the
+                next good sample gets the torque it would have got had this call not happened.
+                A hardware loop should then hold its last torque (or brake) for this period.
+            InvalidParameter: No trajectory was set.
         """
         if self._trajectory is None:
             raise InvalidParameter("trajectory", None, "a trajectory set with set_trajectory()")
-        q = np.asarray(q, dtype=float)
-        dq = np.asarray(dq, dtype=float)
-        if self._last_t is not None:
-            dt = t - self._last_t
-            if dt < 0:
-                raise InvalidParameter("t", t, f"a time after the previous call ({self._last_t})")
-            # Explicit Euler, as the simulator does: the rate of the previous sample over dt.
-            self.integrate(self._last_rate, dt)
-        ref = sample_reference(self.model, self._trajectory, np.array([t])).at(0)
-        out = self.compute(t, q, dq, ref)
-        self._last_rate = out.theta_rate
-        self._last_t = t
+        t, q, dq = self.check_measurement(t, q, dq)
+        if self._last is None:
+            state = self.initial_state()
+        else:
+            t_last, out_last = self._last
+            if not t >= t_last:
+                raise InvalidMeasurement("t", t, f"a time at or after the previous sample's "
+                                         f"{t_last} s")
+            state = self.advance(self._state, out_last, t - t_last)
+        out = self.compute(t, q, dq, state)
+        self._state, self._last = state, (t, out)
         return out.tau
+

@@ -13,14 +13,22 @@ posture spring and joint damping.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 
-from elregion.config import DLSParams
-from elregion.controllers.base import Controller, Output
+from elregion.controllers.base import Channel, Controller, Output
+from elregion.params import DLSParams
 from elregion.robot import Robot
 from elregion.trajectories import Reference
 
 __all__ = ["InverseJacobianControl"]
+
+_CHANNELS = {
+    "sigma_min": Channel((), "m", "smallest singular value of J"),
+    "damping": Channel((), "m", "damping λ of the inverse"),
+}
 
 
 class InverseJacobianControl(Controller):
@@ -41,9 +49,16 @@ class InverseJacobianControl(Controller):
         self.name = "dls" if damped else "pinv"
         self.redundant = model.n > model.task.dim
 
-    def compute(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> Output:
-        """Computed torque at a measured state."""
+    @property
+    def channels(self) -> Mapping[str, Channel]:
+        """σ_min(J) and the damping λ at every sample."""
+        return _CHANNELS
+
+    def compute(self, t: float, q: np.ndarray, dq: np.ndarray, state: Any = None,
+                ref: Reference | None = None) -> Output:
+        """Computed torque at a measured state (stateless: ``state`` is ignored)."""
         p, model = self.p, self.model
+        ref = self.reference(t) if ref is None else ref
         terms = model.update(q, dq, dynamics=True, jacobian_dot=True)
         J, dJ = terms.J, terms.dJ
         dx = model.task_error(terms.p, terms.R, ref.p_d, ref.R_d)

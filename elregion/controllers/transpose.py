@@ -8,10 +8,12 @@ direction and tracks a moving target with a lag.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
-from elregion.config import TransposeParams
 from elregion.controllers.base import Controller, Output
+from elregion.params import TransposeParams
 from elregion.robot import Robot
 from elregion.trajectories import Reference
 
@@ -34,11 +36,13 @@ class TransposeControl(Controller):
         super().__init__(model, torque_limit)
         self.p = params
 
-    def compute(self, t: float, q: np.ndarray, dq: np.ndarray, ref: Reference) -> Output:
-        """PD torque at a measured state."""
+    def compute(self, t: float, q: np.ndarray, dq: np.ndarray, state: Any = None,
+                ref: Reference | None = None) -> Output:
+        """PD torque at a measured state (stateless: ``state`` is ignored)."""
         model, p = self.model, self.p
+        ref = self.reference(t) if ref is None else ref
         terms = model.update(q, dq, dynamics=False, jacobian_dot=False)
         dx = model.task_error(terms.p, terms.R, ref.p_d, ref.R_d)
         ddx = terms.J @ dq - ref.dx_d
         tau_raw = terms.J.T @ (-p.kp * dx - p.kd * ddx) + model.gravity(q) - p.joint_damping * dq
-        return Output(tau=self.saturate(tau_raw), tau_raw=tau_raw, log={})
+        return Output(tau=self.saturate(tau_raw), tau_raw=tau_raw)

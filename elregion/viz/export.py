@@ -22,8 +22,8 @@ import os
 
 import numpy as np
 
-from elregion.sim import Setup, SimulationResult
-from elregion.singularity import JointRegion
+from elregion.assembly import Setup
+from elregion.sim import SimulationResult
 
 __all__ = ["APPROACH_RHO", "MERGE_GAP", "export_result_html", "region_shapes"]
 
@@ -46,7 +46,8 @@ def region_shapes(setup: Setup, samples: int = 600, seed: int = 0, *,
         setup: The simulation's pieces (robot, regions).
         result: The run; needed for a 3-D robot, whose regions are drawn where the run met them
             (without it, none are drawn). Its ``rho`` columns are ``setup.regions``.
-        samples: Configurations sampled per region to find a planar robot's bands.
+        samples: Configurations sampled per region to find a planar robot's bands (when the
+            run does not carry them).
         seed: Seed of that sampling.
 
     Returns:
@@ -64,29 +65,20 @@ def region_shapes(setup: Setup, samples: int = 600, seed: int = 0, *,
     reach = max(float(np.linalg.norm(robot.frame_pose(q)[0] - base)) for q in reach_pts)
     if normal is None:
         return _region_traces(setup, result, reach)
+    bands = result.region_bands if result is not None and len(result.region_bands) == len(
+        setup.regions) else [region.task_band(robot, base, samples, seed)
+                             for region in setup.regions]
     shapes = []
-    for region in setup.regions:
-        pts = rng.uniform(robot.sample_lower, robot.sample_upper, size=(samples, robot.n))
-        if isinstance(region, JointRegion):
-            j = region.joint
-            pts[:, j] = region.value + rng.uniform(-region.radius, region.radius, size=samples)
-            inside = pts
-        else:
-            members = getattr(region, "sets", (region.singular_set,))
-            points = np.concatenate([m.points for m in members if len(m.points)] or [pts])
-            near = points[rng.integers(0, len(points), size=samples)]
-            inside = near + rng.normal(scale=region.radius / 3, size=near.shape)
-            inside = inside[[region.rho(q) < 1.0 for q in inside]]
-        if len(inside) < 10:
+    for region, band in zip(setup.regions, bands):
+        if band is None or not np.all(np.isfinite(band)):
             continue
-        d = np.array([np.linalg.norm(robot.frame_pose(q)[0] - base) for q in inside])
-        r_in, r_out = float(d.min()), float(d.max())
+        r_in, r_out = (float(v) for v in band)
         if r_out - r_in > 0.5 * reach or r_out - r_in < 1e-6:
-            continue
+            continue  # a band over most of the workspace would hide the arm
         shapes.append(RegionShape(
             center=tuple(base), normal=tuple(normal),
             r_inner=max(r_in, 0.0), r_outer=r_out, color=_COLORS[region.kind], opacity=0.22,
-            label=f"{region.kind} region {region.singular_set.describe()}",
+            label=f"{region.kind} region {region.describe()}",
         ))
     return shapes
 

@@ -9,6 +9,7 @@
 ``torques.png``                   applied τ, commanded τ_cmd where it differs, ±limit (Fig. 12)
 ``coefficients.png``              tuned β, η, k_p, k_x (Figs. 13–14)
 ``approximator.png``              ‖Θ̂‖ of the fuzzy approximator (Fig. 15)
+``channels.png``                  every other signal the controller logged, one panel each
 ``task_path.png``                 desired and actual tool path with the singular regions (Fig. 16)
 ``singularity.png``               s(q) on a log scale and ρ of every region
 ``task_error.png``                ‖p − p_d‖ with the RMSE window of :mod:`elregion.metrics`
@@ -21,6 +22,12 @@ time inside a singular region (ρ < 1) and, for region controllers, the band
 1 ≤ ρ < 1 + ``push_margin`` where the controller already pushes. Long series are reduced
 to about :data:`MAX_POINTS` points per line by keeping each bucket's minimum and maximum (and
 its first non-finite sample), so spikes and gaps survive the reduction.
+
+The controller's signals are read by channel name (``coefficients``, ``k_p``, ``k_x``,
+``theta_norm``; :attr:`SimulationResult.channels`): a figure whose channels a run lacks says so,
+and ``channels.png`` draws whatever else a controller logs, with the units it declared. The
+singular regions of a planar task are drawn as the bands of tool distance the run saved
+(``region_bands``, ``push_bands``), not from any robot's constants.
 
 matplotlib is imported only when :func:`plot_run` runs, and the figures are drawn with the
 object API on an Agg canvas (no pyplot, no global backend state).
@@ -56,8 +63,8 @@ SYMLOG_FACTOR = 50.0
 
 DPI = 110
 
-# The paper's exoskeleton (Sec. V; robots/exo2dof): link lengths [m], shoulder at the origin.
-EXO_L1, EXO_L2 = 0.27, 0.34
+# Channels that have a figure of their own (the rest go to channels.png).
+_DRAWN_CHANNELS = ("coefficients", "k_p", "k_x", "theta_norm")
 
 _KIND_COLOR = {"external": "tab:red", "internal": "tab:orange"}
 _REGION_SHADE = dict(color="tab:red", alpha=0.22, lw=0)
@@ -130,9 +137,9 @@ class _View:
         self.inside = np.asarray(r.in_region)
         regions = r.scenario.get("regions") or {}
         margin = float(regions.get("push_margin", 0.0) or 0.0)
-        # A region controller (it logs β/η) pushes from (1 + push_margin)·b (sim.build), i.e.
-        # where ρ < 1 + push_margin; other controllers have no push band.
-        if not np.any(np.isfinite(r.coefficients)):
+        # A region controller (it logs its push) pushes from (1 + push_margin)·b, i.e. where
+        # ρ < 1 + push_margin; other controllers have no push band.
+        if "push_norm" not in r.channels:
             margin = 0.0
         self.push_margin = margin
         self.in_push = (np.any(r.rho < 1.0 + margin, axis=1) & ~self.inside
@@ -147,7 +154,7 @@ class _View:
         axes_rows = np.asarray(r.position_axes, dtype=float).reshape(-1, 3)
         self.coords = _finite(r.p @ axes_rows.T)
         self.coords_d = _finite(r.p_d @ axes_rows.T)
-        self.exo = _exo_circles(r, self.coords, margin) if axes_rows.shape[0] == 2 else None
+        self.bands = _planar_bands(r, axes_rows, margin) if axes_rows.shape[0] == 2 else None
 
     def title(self, fig: Figure, what: str) -> None:
         fig.suptitle(f"{what}\n{self.head}", fontsize=10)
@@ -392,22 +399,26 @@ def _coefficients(fig: Figure, view: _View) -> None:
     r = view.r
     what = "Tuned coefficients β, η, k_p, k_x (paper Figs. 13–14)"
     panels: list[tuple[str, list[tuple[np.ndarray, str, str]]]] = []
-    for kind, symbol in (("external", "β"), ("internal", "η")):
-        series = [(r.coefficients[:, i], f"{symbol} of region {r.region_names[i]}", f"C{i}")
-                  for i, k in enumerate(r.region_kinds)
-                  if k == kind and np.any(np.isfinite(r.coefficients[:, i]))]
-        if series:
-            panels.append((f"{symbol} ({kind}) [–]", series))
-    if np.any(np.isfinite(r.k_p)):
-        panels.append(("$k_p$ [–]", [(r.k_p, "$k_p$ (task-prioritised region)", "C2")]))
-    kx = [(r.k_x[:, i], f"$k_x$ of internal task region {i + 1}", f"C{4 + i}")
-          for i in range(r.k_x.shape[1]) if np.any(np.isfinite(r.k_x[:, i]))]
+    coefficients, k_p, k_x = (r.channels.get(c) for c in ("coefficients", "k_p", "k_x"))
+    if coefficients is not None:
+        for kind, symbol in (("external", "β"), ("internal", "η")):
+            series = [(coefficients[:, i], f"{symbol} of region {r.region_names[i]}", f"C{i}")
+                      for i, k in enumerate(r.region_kinds)
+                      if k == kind and i < coefficients.shape[1]
+                      and np.any(np.isfinite(coefficients[:, i]))]
+            if series:
+                panels.append((f"{symbol} ({kind}) [–]", series))
+    if k_p is not None and np.any(np.isfinite(k_p)):
+        panels.append(("$k_p$ [–]", [(k_p, "$k_p$ (task-prioritised region)", "C2")]))
+    kx = [] if k_x is None else [
+        (k_x[:, i], f"$k_x$ of internal task region {i + 1}", f"C{4 + i}")
+        for i in range(k_x.shape[1]) if np.any(np.isfinite(k_x[:, i]))]
     if kx:
         panels.append(("$k_x$ [–]", kx))
     if not panels:
         _note_figure(fig, view, what,
-                     f"not an adaptive fuzzy controller: '{r.controller}' logs no tuned\n"
-                     "coefficients (β, η, k_p and k_x are all NaN)")
+                     f"'{r.controller}' logs no tuned coefficients\n"
+                     "(no channel coefficients, k_p or k_x with a finite value)")
         return
     view.title(fig, what)
     axes = fig.subplots(len(panels), 1, sharex=True, squeeze=False)[:, 0]
@@ -457,25 +468,62 @@ def _approximator(fig: Figure, view: _View) -> None:
     """Fig. 15: norm of the fuzzy approximator's weights Θ̂."""
     r = view.r
     what = "Fuzzy approximator estimate ‖Θ̂‖ (paper Fig. 15)"
-    if not np.any(np.isfinite(r.theta_norm)):
+    theta_norm = r.channels.get("theta_norm")
+    if theta_norm is None or not np.any(np.isfinite(theta_norm)):
         _note_figure(fig, view, what,
-                     f"no fuzzy approximator: '{r.controller}' logs no Θ̂ (all NaN)")
+                     f"no fuzzy approximator: '{r.controller}' logs no ‖Θ̂‖ (channel theta_norm)")
         return
     view.title(fig, what)
     ax = fig.add_subplot()
-    _line(ax, view.t, r.theta_norm, color="C3", lw=1.2,
-          label=r"$\|\hat\Theta\|$" + f" ({_extremes(view.t, r.theta_norm)})")
+    _line(ax, view.t, theta_norm, color="C3", lw=1.2,
+          label=r"$\|\hat\Theta\|$" + f" ({_extremes(view.t, theta_norm)})")
     ax.set_ylabel(r"$\|\hat\Theta\|$ [N·m]")
-    fin = r.theta_norm[np.isfinite(r.theta_norm)]
+    fin = theta_norm[np.isfinite(theta_norm)]
     late = fin[len(fin) // 2:]
     typical = float(np.median(np.abs(late))) if late.size else 1.0
-    settled = _settling(view.t, r.theta_norm)
+    settled = _settling(view.t, theta_norm)
     notes = [f"‖Θ‖ {settled}" if settled else ""]
-    notes += _fit_scale(ax, r.theta_norm, max(typical, 1.0), "‖Θ‖", "N·m")
+    notes += _fit_scale(ax, theta_norm, max(typical, 1.0), "‖Θ‖", "N·m")
     view.time_axes(ax, last=True)
     _note(ax, notes)
     _legend(ax, loc="lower right")
     _arrange(fig)
+
+
+def _other_channels(r: SimulationResult) -> list[str]:
+    return [name for name in r.channels if name not in _DRAWN_CHANNELS]
+
+
+def _channels(fig: Figure, view: _View) -> None:
+    """Every other channel the controller declared, one panel each, with its unit."""
+    r = view.r
+    what = f"Other signals logged by '{r.controller}'"
+    names = _other_channels(r)
+    if not names:
+        _note_figure(fig, view, what, f"'{r.controller}' logs no other channel")
+        return
+    view.title(fig, what)
+    axes = fig.subplots(len(names), 1, sharex=True, squeeze=False)[:, 0]
+    for p, (ax, name) in enumerate(zip(axes, names)):
+        info = r.channel_info.get(name)
+        values = np.asarray(r.channels[name], dtype=float).reshape(len(view.t), -1)
+        labels = list(info.labels) if info is not None else []
+        for i in range(values.shape[1]):
+            part = labels[i] if i < len(labels) else (f"[{i}]" if values.shape[1] > 1 else "")
+            _line(ax, view.t, values[:, i], lw=1.0, color=f"C{i % 10}",
+                  label=f"{name}{' ' + part if part else ''}")
+        unit = info.unit if info is not None else "?"
+        ax.set_ylabel(f"{name} [{unit}]", fontsize=8)
+        if info is not None:
+            ax.set_title(info.doc, fontsize=8, loc="left")
+        notes = _fit_scale(ax, values.ravel(), max(float(np.nanmedian(np.abs(values)))
+                                                   if np.any(np.isfinite(values)) else 1.0,
+                                                   1e-9), name, unit)
+        view.time_axes(ax, last=p == len(names) - 1, shade_label=p == 0)
+        _note(ax, notes)
+        if values.shape[1] > 1 or p == 0:
+            _legend(ax)
+    _arrange(fig, hspace=0.45)
 
 
 def _singularity(fig: Figure, view: _View) -> None:
@@ -570,8 +618,8 @@ def _task_path(fig: Figure, view: _View) -> None:
         _legend(ax)
         _arrange(fig)
         return
-    exo = view.exo
-    if exo is not None:
+    bands = view.bands
+    if bands is not None:
         panels = ["overview", "path", "start"]
         pairs = [(0, 1)] * 3
     elif mp == 2:
@@ -580,17 +628,18 @@ def _task_path(fig: Figure, view: _View) -> None:
         panels, pairs = ["path", "path"], [(0, 1), (0, 2)]
     axes = fig.subplots(1, len(pairs), squeeze=False)[0]
     for ax, kind, (a, b) in zip(axes, panels, pairs):
-        if exo is not None:
-            _draw_exo_regions(ax, exo, legend=kind == "overview")
+        if bands is not None:
+            _draw_bands(ax, bands, legend=kind == "overview")
         _path(ax, c[:, [a, b]], c_d[:, [a, b]], view, r, legend=kind != "overview")
         ax.set_xlabel(f"{names[a]} [m]")
         ax.set_ylabel(f"{names[b]} [m]")
         ax.set_aspect("equal", adjustable="box")
         ax.grid(True, lw=0.3, alpha=0.6)
-        if kind == "overview" and exo is not None:
-            reach = exo["reach"]
-            ax.set_xlim(-1.1 * reach, 1.1 * reach)
-            ax.set_ylim(-1.1 * reach, 1.1 * reach)
+        if kind == "overview" and bands is not None:
+            reach = bands["reach"]
+            cx, cy = bands["center"]
+            ax.set_xlim(cx - 1.1 * reach, cx + 1.1 * reach)
+            ax.set_ylim(cy - 1.1 * reach, cy + 1.1 * reach)
             ax.set_title("whole workspace: singular regions", fontsize=9)
             _legend(ax, loc="lower left")
         elif kind == "start":
@@ -601,14 +650,14 @@ def _task_path(fig: Figure, view: _View) -> None:
             ax.set_title(f"close-up: ±{100 * half:g} cm around the desired start", fontsize=9)
         else:
             _zoom(ax, np.vstack([c[:, [a, b]], c_d[:, [a, b]]]))
-            if exo is not None:
+            if bands is not None:
                 ax.set_title("zoom on the path", fontsize=9)
             _legend(ax)
-            if exo is None:
+            if bands is None:
                 inside = int(np.sum(view.inside))
                 _note(ax, [f"singular regions: the samples inside them (ρ < 1) are marked; "
                            f"{inside} of {len(view.t)} samples inside"])
-    _arrange(fig, titled=exo is not None, left=0.8, wspace=0.25)
+    _arrange(fig, titled=bands is not None, left=0.8, wspace=0.25)
 
 
 def _path(ax: Axes, c: np.ndarray, c_d: np.ndarray, view: _View, r: SimulationResult, *,
@@ -653,60 +702,61 @@ def _zoom(ax: Axes, pts: np.ndarray) -> None:
     ax.set_ylim(center[1] - half, center[1] + half)
 
 
-def _exo_circles(r: SimulationResult, c: np.ndarray, margin: float) -> dict | None:
-    """Task-space images of the exoskeleton's regions: circles about the shoulder (Sec. V).
+def _planar_bands(r: SimulationResult, axes_rows: np.ndarray, margin: float) -> dict | None:
+    """The regions of a planar task as bands of tool distance about the base (saved in the run).
 
-    |q2| < b maps to the annulus r(b) < ‖x‖ ≤ l1 + l2 and |q2 − π| < b to
-    |l1 − l2| ≤ ‖x‖ < r(π − b), with r(q2) = sqrt(l1² + l2² + 2 l1 l2 cos q2). Drawn only
-    for ``exo2dof`` and only if the logged positions agree with these lengths.
+    A joint-space region {ρ < 1} of a planar arm maps to the band of tool distances it
+    reaches (the exoskeleton's |q2| < b: r(b) … l1 + l2). None when the run has no band.
     """
-    if r.robot != "exo2dof" or r.q.shape[1] != 2:
+    bands = np.asarray(r.region_bands, dtype=float).reshape(-1, 2)
+    if not len(bands) or not np.any(np.all(np.isfinite(bands), axis=1)):
         return None
-    l1, l2 = EXO_L1, EXO_L2
-
-    def radius(q2: float) -> float:
-        return math.sqrt(max(l1 * l1 + l2 * l2 + 2 * l1 * l2 * math.cos(q2), 0.0))
-
-    ok = np.all(np.isfinite(c), axis=1) & np.all(np.isfinite(r.q), axis=1)
-    if np.any(ok):
-        predicted = np.array([radius(q2) for q2 in r.q[ok, 1][:: max(1, ok.sum() // 500)]])
-        measured = np.linalg.norm(c[ok][:: max(1, ok.sum() // 500)], axis=1)
-        if np.max(np.abs(predicted - measured)) > 1e-3:
-            return None
-    regions = r.scenario.get("regions") or {}
-    b_e = float(regions.get("b_external", math.pi / 12))
-    b_i = float(regions.get("b_internal", math.pi / 12))
-    return {
-        "reach": l1 + l2, "r_ext": radius(b_e), "inner": abs(l1 - l2),
-        "r_int": radius(math.pi - b_i), "b_e": b_e, "b_i": b_i, "margin": margin,
-        "push_ext": radius((1 + margin) * b_e) if margin else None,
-        "push_int": radius(math.pi - (1 + margin) * b_i) if margin else None,
-    }
+    push = np.asarray(r.push_bands, dtype=float).reshape(-1, 2)
+    center = np.asarray(r.base_point, dtype=float) @ axes_rows.T
+    rows = []
+    for i, (kind, name) in enumerate(zip(r.region_kinds, r.region_names)):
+        if i >= len(bands) or not np.all(np.isfinite(bands[i])):
+            continue
+        lo, hi = (float(v) for v in bands[i])
+        p_lo, p_hi = (float(v) for v in push[i]) if i < len(push) and np.all(
+            np.isfinite(push[i])) else (lo, hi)
+        radius = float(r.region_radii[i]) if i < len(r.region_radii) else math.nan
+        rows.append({"kind": kind, "name": name, "r_in": lo, "r_out": hi, "push_in": p_lo,
+                     "push_out": p_hi, "b": radius})
+    if not rows:
+        return None
+    return {"center": center, "regions": rows, "reach": max(row["r_out"] for row in rows),
+            "margin": margin}
 
 
-def _draw_exo_regions(ax: Axes, exo: dict, *, legend: bool) -> None:
+def _draw_bands(ax: Axes, bands: dict, *, legend: bool) -> None:
     from matplotlib.patches import Circle, Wedge
 
     def label(text: str) -> str | None:
         return text if legend else None
 
-    ax.add_patch(Wedge((0, 0), exo["reach"], 0, 360, width=exo["reach"] - exo["r_ext"],
-                       color="tab:red", alpha=0.18, lw=0,
-                       label=label(f"external region |q2| < {exo['b_e']:.3g} rad")))
-    ax.add_patch(Wedge((0, 0), exo["r_int"], 0, 360, width=exo["r_int"] - exo["inner"],
-                       color="tab:orange", alpha=0.25, lw=0,
-                       label=label(f"internal region |q2 − π| < {exo['b_i']:.3g} rad")))
-    ax.add_patch(Circle((0, 0), exo["reach"], fill=False, color="tab:red", lw=1.2,
-                        label=label(f"max reach l1 + l2 = {exo['reach']:.3g} m (q2 = 0)")))
-    ax.add_patch(Circle((0, 0), exo["inner"], fill=False, color="tab:orange", lw=1.2,
-                        label=label(f"|l1 − l2| = {exo['inner']:.3g} m (q2 = π)")))
-    if exo["push_ext"] is not None:
-        push = f"controller's push starts at {1 + exo['margin']:g} b"
-        ax.add_patch(Circle((0, 0), exo["push_ext"], fill=False, color="tab:red", lw=0.8,
-                            ls=":", label=label(push)))
-        ax.add_patch(Circle((0, 0), exo["push_int"], fill=False, color="tab:orange", lw=0.8,
-                            ls=":"))
-    ax.plot(0, 0, marker="+", color="0.3", ms=8, ls="none", label=label("shoulder (q1 axis)"))
+    c = tuple(bands["center"])
+    pushed = False
+    for row in bands["regions"]:
+        color = _KIND_COLOR.get(row["kind"], "tab:purple")
+        width = row["r_out"] - row["r_in"]
+        ax.add_patch(Wedge(c, row["r_out"], 0, 360, width=width, color=color, alpha=0.2, lw=0,
+                           label=label(f"{row['kind']} region {row['name']} (b = "
+                                       f"{row['b']:.3g} rad): {row['r_in']:.3g}–"
+                                       f"{row['r_out']:.3g} m from the base")))
+        for radius in (row["r_in"], row["r_out"]):
+            ax.add_patch(Circle(c, radius, fill=False, color=color, lw=0.9))
+        if bands["margin"] > 0:
+            # The push band's edge that lies beyond the region (away from the set).
+            for edge, region_edge in ((row["push_in"], row["r_in"]),
+                                      (row["push_out"], row["r_out"])):
+                if abs(edge - region_edge) > 1e-4:
+                    ax.add_patch(Circle(c, edge, fill=False, color=color, lw=0.8, ls=":",
+                                        label=None if pushed else label(
+                                            "controller's push starts at "
+                                            f"{1 + bands['margin']:g} b")))
+                    pushed = True
+    ax.plot(*c, marker="+", color="0.3", ms=8, ls="none", label=label("base (first joint)"))
 
 
 # ----------------------------------------------------------------------------- registry
@@ -717,7 +767,9 @@ FIGURES = {
     "torques.png": (_torques, _rows),
     "coefficients.png": (_coefficients, lambda v: (9.0, 7.0)),
     "approximator.png": (_approximator, lambda v: (9.0, 4.0)),
-    "task_path.png": (_task_path, lambda v: (16.0, 6.2) if v.exo is not None
+    "channels.png": (_channels, lambda v: (9.0, min(1.4 + 1.9 * max(
+        len(_other_channels(v.r)), 1), 16.0))),
+    "task_path.png": (_task_path, lambda v: (16.0, 6.2) if v.bands is not None
                       else (12.0, 6.4) if v.coords.shape[1] == 3 else (8.0, 7.0)),
     "singularity.png": (_singularity, lambda v: (9.0, 6.0)),
     "task_error.png": (_task_error, lambda v: (9.0, 4.2)),

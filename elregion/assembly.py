@@ -1,0 +1,261 @@
+"""From a scenario to the pieces of a run: robot, singular sets, regions, trajectory, controller.
+
+:func:`build` checks every input right after the robot loads — q0, dq0, the trajectory, every
+per-joint vector of every section, torque limits — before the singular sets are searched (the
+slow part), so bad input is refused at once. Discovery results are shared through an explicit
+:class:`DiscoveryCache` that the caller owns (``compare`` builds one per command and passes it to
+each run); without one, every build searches afresh.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+from elregion.config import Scenario, _sections, validate_scenario
+from elregion.controllers.base import Controller
+from elregion.discovery import find_singular_sets
+from elregion.exceptions import InvalidParameter
+from elregion.params import field_meta, per_joint
+from elregion.regions import Region, TaskSpaceRegion, make_regions, task_regions_of
+from elregion.registry import ControllerContext, controller_spec
+from elregion.robot import Robot
+from elregion.singularity import SingularityReport
+from elregion.trajectories import JointTrajectory, make_trajectory
+
+__all__ = ["DiscoveryCache", "Setup", "build", "check_inputs", "load_robot",
+           "nonsingular_center"]
+
+
+@dataclass(frozen=True)
+class Setup:
+    """The pieces of one simulation, built from a scenario by :func:`build`.
+
+    Attributes:
+        scenario: The validated scenario.
+        preset: Name of its preset (a label).
+        robot: The plant's robot (true model).
+        model: The controller's model (mass error applied; its own Pinocchio data).
+        report: The singular sets.
+        regions: The singular regions (radius b): metrics, plots and the HTML use them.
+        control_regions: The regions the controller pushes from: radius (1 + push_margin)·b.
+        task_regions: Internal task-space regions.
+        trajectory: The desired joint trajectory.
+        controller: The controller, trajectory set.
+        q0: Initial joint positions [rad], shape (n,).
+        dq0: Initial joint velocities [rad/s], shape (n,).
+        torque_limit: Applied torque limits [N·m], shape (n,).
+    """
+
+    scenario: Scenario
+    preset: str
+    robot: Robot
+    model: Robot
+    report: SingularityReport
+    regions: list[Region]
+    control_regions: list[Region]
+    task_regions: list[TaskSpaceRegion]
+    trajectory: JointTrajectory
+    controller: Controller
+    q0: np.ndarray
+    dq0: np.ndarray
+    torque_limit: np.ndarray
+
+
+class DiscoveryCache:
+    """Singular sets already found, keyed by robot, task and discovery settings (in memory).
+
+    One cache serves one process; pass it to every :func:`build` that may share its results.
+    """
+
+    def __init__(self) -> None:
+        self._reports: dict[tuple, SingularityReport] = {}
+
+    def __len__(self) -> int:
+        return len(self._reports)
+
+    @staticmethod
+    def key(robot: Robot, scenario: Scenario) -> tuple:
+        """What decides a robot's singular sets: its model, task and the discovery settings."""
+        sp = scenario.singularities
+        return (str(robot.urdf_path), robot.name, robot.frame, robot.task.kind,
+                tuple(robot.joint_names),
+                robot.task.length, sp.measure, sp.samples, sp.seed)
+
+    def report(self, robot: Robot, scenario: Scenario) -> SingularityReport:
+        """The singular sets of ``robot`` under ``scenario.singularities``, searched once."""
+        key = self.key(robot, scenario)
+        if key not in self._reports:
+            self._reports[key] = discover(robot, scenario)
+        return self._reports[key]
+
+
+def discover(robot: Robot, scenario: Scenario) -> SingularityReport:
+    """The singular sets of ``robot`` with the scenario's discovery settings (no cache)."""
+    sp = scenario.singularities
+    return find_singular_sets(robot, measure=sp.measure, samples=sp.samples, seed=sp.seed)
+
+
+def load_robot(scenario: Scenario) -> Robot:
+    """The plant of a scenario (a URDF file or a robot name; default: the exoskeleton)."""
+    if scenario.urdf:
+        return Robot.from_urdf(scenario.urdf, frame=scenario.frame, task=scenario.task,
+                               lock=scenario.lock, length=scenario.length)
+    return Robot.from_name(scenario.robot or "exo2dof", frame=scenario.frame, task=scenario.task,
+                           lock=scenario.lock, length=scenario.length)
+
+
+@dataclass(frozen=True)
+class _Inputs:
+    q0: np.ndarray | None
+    dq0: np.ndarray
+    torque_limit: np.ndarray
+
+
+def check_inputs(robot: Robot, scenario: Scenario) -> _Inputs:
+    """Check everything about ``scenario`` that depends on the robot, before any search.
+
+    Every ``vector`` field of every section (K2, Γ, friction, the trajectory's centre and
+    amplitudes, ...) has one value or one per joint; q0 and dq0 have one per joint, q0 within
+    the joint limits; the trajectory can be built; the controller's task is trackable (m ≤ n).
+
+    Raises:
+        InvalidParameter: A value that does not fit the robot (the message names it).
+    """
+    robot.require_task_rank()
+    n = robot.n
+    for name, section in [*(("", scenario),),
+                          *((k, getattr(scenario, k)) for k in _sections())]:
+        cls = type(section)
+        for f in fields(cls):
+            meta = field_meta(f)
+            if meta["kind"] != "vector" or f.name in ("q0", "dq0"):
+                continue
+            value = getattr(section, f.name)
+            if value is not None:
+                per_joint(value, n, f"{name}.{f.name}" if name else f.name)
+    q0 = None if scenario.q0 is None else robot.check_configuration(scenario.q0, "q0")
+    dq0 = np.zeros(n) if scenario.dq0 is None else np.atleast_1d(
+        np.asarray(scenario.dq0, dtype=float))
+    if dq0.shape != (n,):
+        raise InvalidParameter("dq0", dq0.tolist(), f"{n} values [rad/s], one per joint "
+                               f"{robot.joint_names}")
+    make_trajectory(robot, scenario.trajectory, center=robot.q_home)
+    limit = robot.effort if scenario.plant.torque_limit is None else per_joint(
+        scenario.plant.torque_limit, n, "plant.torque_limit")
+    return _Inputs(q0, dq0, limit)
+
+
+def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = None,
+          cache: DiscoveryCache | None = None) -> Setup:
+    """Build every piece of a simulation from ``scenario``.
+
+    Args:
+        scenario: The scenario (validated again here: ``dataclasses.replace`` checks nothing).
+        preset: A label for the result.
+        robot: The plant's robot, if already loaded (it must match the scenario).
+        cache: Where singular sets already found are kept (None: search afresh).
+
+    Raises:
+        ElregionError subclasses for a bad robot, trajectory, q0 or parameter.
+    """
+    scenario = validate_scenario(scenario)
+    robot = robot if robot is not None else load_robot(scenario)
+    inputs = check_inputs(robot, scenario)
+    spec = controller_spec(scenario.controller)
+    report = cache.report(robot, scenario) if cache is not None else discover(robot, scenario)
+    rp = scenario.regions
+    regions = make_regions(robot, report, b_external=rp.b_external, b_internal=rp.b_internal,
+                           normalized=rp.normalized)
+    # The singular regions (metrics, flags) have radius b; the controller's push may reach a
+    # little further (push_margin), so the arm can settle outside a region.
+    grow = 1.0 + rp.push_margin
+    control_regions = regions if rp.push_margin == 0 else [
+        r.with_radius(r.radius * grow) for r in regions]
+    tsp = scenario.task_space
+    task_regions = task_regions_of(report, margin=tsp.internal_margin,
+                                   transition=tsp.transition, Ni=tsp.Ni) \
+        if tsp.internal_regions else []
+    trajectory = make_trajectory(robot, scenario.trajectory)
+    if scenario.trajectory.kind != "paper51" and scenario.trajectory.center is None:
+        # Its swing about q_home, moved to a centre from which all of it keeps clear.
+        center = nonsingular_center(robot, regions, swing=trajectory, task_regions=task_regions)
+        trajectory = make_trajectory(robot, scenario.trajectory, center=center)
+    q_d0, _, _ = trajectory(0.0)
+    q0 = inputs.q0 if inputs.q0 is not None else robot.check_configuration(q_d0, "q0")
+    # The controller's model has its own Pinocchio data: it never shares the plant's.
+    model = robot.with_mass_scale(1.0 + scenario.mass_error)
+    lo, hi = trajectory.span()
+    q_range = np.stack([np.maximum(lo - 0.3, robot.sample_lower),
+                        np.minimum(hi + 0.3, robot.sample_upper)], axis=1)
+    q_range[:, 1] = np.maximum(q_range[:, 1], q_range[:, 0] + 1e-3)
+    section = spec.param_section
+    params = scenario.section(section) if section is not None else None
+    context = ControllerContext(name=spec.name, params=params, scenario=scenario, model=model,
+                                regions=tuple(control_regions),
+                                task_regions=tuple(task_regions), q_range=q_range,
+                                torque_limit=inputs.torque_limit)
+    controller = spec.build(context)
+    controller.set_trajectory(trajectory)
+    return Setup(scenario, preset, robot, model, report, regions, control_regions,
+                 task_regions, trajectory, controller, q0, inputs.dq0, inputs.torque_limit)
+
+
+def nonsingular_center(robot: Robot, regions: list[Region], clearance: float = 1.5,
+                       swing: JointTrajectory | None = None,
+                       task_regions: list[TaskSpaceRegion] | None = None) -> np.ndarray:
+    """A configuration near ``robot.q_home`` at least ``clearance`` region radii from every set.
+
+    The default trajectory of a robot given by its URDF alone swings around it, so that the
+    run starts outside the singular regions (a UR5's zero posture is singular twice over).
+    With ``swing``, the trajectory to be moved there, the whole swing (its offsets from its
+    centre, sampled over the slowest joint's period) must keep the clearance, not only the
+    centre; and its tool must keep out of every internal task region (distance / a_r counts as
+    ρ there).
+    """
+    q_home = robot.q_home
+    lo = np.minimum(robot.sample_lower + 0.1, q_home)
+    hi = np.maximum(robot.sample_upper - 0.1, q_home)
+    offsets = np.zeros((1, robot.n))
+    if swing is not None:
+        omega = swing.omega[(swing.omega > 0) & (swing.amplitude != 0)]
+        t = np.zeros(1)  # nothing moves: it holds at centre + a·sin(φ)
+        if omega.size:
+            # Over the slowest joint's period, at least 24 samples per period of the fastest.
+            count = int(min(24 * np.ceil(omega.max() / omega.min()), 240))
+            t = np.linspace(0.0, 2 * np.pi / float(omega.min()), count, endpoint=False)
+        offsets = swing(t)[0].reshape(-1, robot.n) - swing.center
+
+    S = robot.task.position_axes
+    shapes = list(task_regions or [])
+
+    def clear(q: np.ndarray, floor: float = -np.inf) -> float:
+        """The swing's smallest clearance; once it is at or below ``floor``, that is enough."""
+        worst = np.inf
+        for p in q + offsets:
+            worst = min(worst, min((r.rho(p) for r in regions), default=np.inf))
+            if shapes:
+                x = S @ robot.frame_pose(p)[0]
+                worst = min(worst, min(t.rho(x) for t in shapes))
+            if worst <= floor:
+                break
+        return worst
+
+    if clear(q_home) >= clearance:
+        return q_home.copy()
+    rng = np.random.default_rng(0)
+    best, best_clear = q_home.copy(), clear(q_home)
+    for radius in np.linspace(0.1, 1.5, 15):
+        candidates = np.clip(q_home + rng.uniform(-radius, radius, size=(64, robot.n)), lo, hi)
+        # A candidate that cannot beat the best so far need not be scored to the end.
+        scores = np.array([clear(c, floor=min(best_clear, clearance)) for c in candidates])
+        ok = np.flatnonzero(scores >= clearance)
+        if len(ok):
+            dist = np.linalg.norm(candidates[ok] - q_home, axis=1)
+            return candidates[ok[int(np.argmin(dist))]]
+        k = int(np.argmax(scores))
+        if scores[k] > best_clear:
+            best, best_clear = candidates[k], scores[k]
+    return best
+

@@ -1,0 +1,338 @@
+r"""The adaptive fuzzy-region-based controller (AFRBC) of the paper, Sec. IV, for n joints.
+
+With the region push Δε_q (27) (:mod:`.push`) and the task pull Δε_x (28)
+(:func:`elregion.potentials.task_pull`):
+
+.. math::
+    A_1 = Δε_q + J^T Δε_x \quad (34), \qquad α_1 = v − A_1 \quad (33), \qquad z_2 = q̇ − α_1,
+
+    τ = −A_1 − K_2 z_2 + \hat f − Λ\,\mathrm{sat}(z_2/φ) \quad (42), \qquad
+    \dot{\hat Θ}_{:,j} = −Γ\, ξ_j\, z_{2j} \quad (43).
+
+(33) divides by the row vector A1ᵀ; it is read as the minimum-norm correction of a nominal
+velocity v0 that satisfies A1ᵀv = s = Δε_xᵀẋ_d (up to ε), which is what the Lyapunov derivation
+(31)–(35) needs: v = v0 + A1 (s − A1ᵀv0)/(A1ᵀA1 + ε). The choices of v0 (``alpha1``):
+
+* ``min_norm`` — v0 = 0, the plain minimum-norm solution v = A1 s/(A1ᵀA1 + ε); it gives v → 0
+  on the trajectory (A1 → 0) and is ill-conditioned there;
+* ``projected`` — v0 = q̇_d;
+* ``resolved`` — v0 = J#ẋ_d (+ the null-space part of q̇_d), the resolved rate at the actual
+  configuration with Nakamura/Chiaverini variable damping, so an offset in joint space built up
+  while the push held the arm out of a region is not carried along by q̇_d;
+* ``simple`` — v = q̇_d without the correction (V̇1 then has the bounded extra term A1ᵀq̇_d − s).
+
+The feedforward f̂ estimates Mα̇1 + Cα1 + G (41): ``fuzzy`` is the paper's Θ̂ᵀξ alone;
+``nominal_fuzzy`` adds Pinocchio's nominal model M̂α̇1 + Ĉα1 + Ĝ and lets Θ̂ᵀξ learn the
+residual; ``nominal`` is the model alone (:mod:`.approximator` for Θ̂). The switching term
+Λ sgn(z2) is smoothed by a boundary layer φ (``boundary_layer``; 0 gives the paper's sgn). The
+sign of the update law is the paper's: with τ = … + Θ̂ᵀξ and Θ̃ = Θ̂ − Θ*, (43) cancels z2ᵀΘ̃ᵀξ
+in V̇ (the printed proof's sign error is in (47)).
+
+For a redundant robot (n > m) the push and a posture term k(q − q_d) act in the null space of
+the task, N = I − Jᵀ(JJᵀ + λ²I)⁻¹J, so the task keeps priority. ``external_push = "full"`` lets
+the push of external regions (and of the one region of the coupled sets, when any of them is
+external) act in the full joint space instead, where it may move the tool.
+
+The state (:class:`~.state.AFRBCState`) holds Θ̂, the low-passed coefficients β/η, k_p, k_x,
+the α̇1 filter and the side each push pointed to; :meth:`AFRBC.compute` reads it and
+:meth:`AFRBC.advance` alone moves it forward.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from elregion.controllers.afrbc.approximator import Approximator
+from elregion.controllers.afrbc.push import RegionPushes, push_norm
+from elregion.controllers.afrbc.state import AFRBCState, AFRBCUpdate, lowpass
+from elregion.controllers.base import Channel, Controller, Output
+from elregion.fuzzy import kp_system, kx_system
+from elregion.params import AFRBCParams, RegionParams, TaskSpaceParams, per_joint
+from elregion.potentials import task_pull
+from elregion.regions import Region, TaskSpaceRegion
+from elregion.robot import Robot
+from elregion.trajectories import Reference
+
+__all__ = ["AFRBC"]
+
+
+class AFRBC(Controller):
+    """Adaptive fuzzy-region-based control.
+
+    Args:
+        model: The controller's robot model (may carry a mass error).
+        regions: Joint-space regions the push acts on (radius (1 + push_margin)·b).
+        task_regions: Internal task-space regions (18)–(19).
+        region_params: Joint-space potential parameters.
+        task_params: Task-space potential parameters.
+        params: Controller parameters.
+        q_range: Per-joint [lo, hi] of the approximator's q sets [rad], shape (n, 2), used when
+            ``params.q_range`` is null (default: the joint sampling range).
+        torque_limit: Output saturation [N·m] (default: the URDF effort).
+        name: ``"afrbc"`` or ``"region"`` (fixed coefficients).
+    """
+
+    name = "afrbc"
+
+    def __init__(
+        self,
+        model: Robot,
+        regions: Sequence[Region],
+        task_regions: Sequence[TaskSpaceRegion],
+        region_params: RegionParams,
+        task_params: TaskSpaceParams,
+        params: AFRBCParams,
+        *,
+        q_range: np.ndarray | None = None,
+        torque_limit: np.ndarray | None = None,
+        name: str = "afrbc",
+    ) -> None:
+        super().__init__(model, torque_limit)
+        self.name = name
+        n = model.n
+        self.rp, self.tp, self.p = region_params, task_params, params
+        self.task_regions = list(task_regions)
+        M_home = np.diag(model.mass_matrix(model.q_home)).copy()
+        # K2 null: the inertia-weighted gain K2(q) = κ M̂(q), a velocity loop of bandwidth κ in
+        # every direction. A diagonal K2 that suits the heavy joints makes the light, coupled
+        # directions (a stretched Panda's) far faster than 1 kHz sampling allows.
+        self.K2_matrix = params.K2 is None
+        self.K2 = params.K2_bandwidth * M_home if self.K2_matrix else per_joint(
+            params.K2, n, "afrbc.K2")
+        self.gamma = params.gamma_inertia * M_home if params.gamma is None else per_joint(
+            params.gamma, n, "afrbc.gamma")
+        if params.Lambda is None:
+            # With K2(q) = κ M̂(q) the switching term is off unless asked for; with a diagonal K2,
+            # Λ sat(z2/φ) adds at most half of K2 inside the boundary layer.
+            self.Lambda = np.zeros(n) if self.K2_matrix else 0.5 * self.K2 * max(
+                params.boundary_layer, 1e-3)
+        else:
+            self.Lambda = per_joint(params.Lambda, n, "afrbc.Lambda")
+        self.redundant = n > model.task.dim
+        self.pushes = RegionPushes(regions, region_params, n,
+                                   full_external=self.redundant and params.external_push == "full",
+                                   tuning_filter=params.tuning_filter)
+        self._pos_rows = model.task.position_rows
+        # The translation rows come first in every task space (x, y, z, then rx, ry, rz).
+        self._pos_slice = slice(0, int(self._pos_rows.sum()))
+        self._diag_m = np.diag_indices(model.task.dim)
+        self._eye_n = np.eye(n)
+        self.use_nominal = params.feedforward in ("nominal", "nominal_fuzzy")
+        self.approximator: Approximator | None = None
+        if params.feedforward in ("fuzzy", "nominal_fuzzy"):
+            if params.q_range is not None:
+                qr = np.tile(np.asarray(params.q_range, dtype=float), (n, 1))
+            elif q_range is not None:
+                qr = np.asarray(q_range, dtype=float)
+            else:
+                qr = np.stack([model.sample_lower, model.sample_upper], axis=1)
+            self.approximator = Approximator(params, qr, self.gamma)
+        self.rule_count = 0 if self.approximator is None else self.approximator.rule_count
+        names = tuple(r.describe() for r in self.regions)
+        self._channels = {
+            "coefficients": Channel((len(self.regions),), "-", "tuned β (external) / η "
+                                    "(internal) of each region", names),
+            "k_p": Channel((), "-", "tuned k_p of the tracking region"),
+            "k_x": Channel((len(self.task_regions),), "-", "tuned k_x of each internal task "
+                           "region", tuple(r.describe() for r in self.task_regions)),
+            "theta_norm": Channel((), "N·m", "‖Θ̂‖ of the fuzzy approximator"),
+            "push_norm": Channel((), "rad/s", "‖Δε_q‖ of the region push"),
+            "potential": Channel((), "-", "P_s + P_x"),
+            "z2": Channel((n,), "rad/s", "velocity error z2 = q̇ − α1", tuple(model.joint_names)),
+            "A1": Channel((n,), "rad/s", "A1 = Δε_q + JᵀΔε_x of (34)", tuple(model.joint_names)),
+            "alpha1": Channel((n,), "rad/s", "virtual control α1 of (33)",
+                              tuple(model.joint_names)),
+            "s": Channel((), "-", "s = Δε_xᵀẋ_d of (33)"),
+        }
+
+    @property
+    def regions(self) -> list[Region]:
+        """The regions the push acts on."""
+        return self.pushes.regions
+
+    @property
+    def channels(self) -> Mapping[str, Channel]:
+        """β/η, k_p, k_x, ‖Θ̂‖, ‖Δε_q‖, the potential, z2, A1, α1 and s at every sample."""
+        return self._channels
+
+    # -------------------------------------------------------------- state
+    def initial_state(self) -> AFRBCState:
+        """Θ̂ = 0; every filter empty; no push side remembered."""
+        n, r = self.model.n, len(self.regions)
+        theta = np.zeros((0, n)) if self.approximator is None else \
+            self.approximator.initial_weights()
+        return AFRBCState(t=math.nan, theta=theta, coefficients=np.full(r, math.nan),
+                          k_p=math.nan, k_x=np.full(len(self.task_regions), math.nan),
+                          alpha1=np.full(n, math.nan), alpha1_dot=np.zeros(n),
+                          side=np.zeros((r, n)))
+
+    def advance(self, state: AFRBCState, out: Output, dt: float) -> AFRBCState:
+        """Θ̂ integrated over ``dt`` [s] (explicit Euler, clipped to its box); filters kept."""
+        u: AFRBCUpdate = out.update
+        theta = state.theta
+        if u.theta_rate is not None and self.approximator is not None:
+            theta = self.approximator.integrate(theta, u.theta_rate, dt)
+        return AFRBCState(t=u.t, theta=theta, coefficients=u.coefficients, k_p=u.k_p,
+                          k_x=u.k_x, alpha1=u.alpha1, alpha1_dot=u.alpha1_dot, side=u.side)
+
+    # -------------------------------------------------------------- the law
+    def compute(self, t: float, q: np.ndarray, dq: np.ndarray, state: AFRBCState,
+                ref: Reference | None = None) -> Output:
+        """Torque (42) and the adaptation rate (43) at a measured state."""
+        model, p, tp = self.model, self.p, self.tp
+        ref = self.reference(t) if ref is None else ref
+        h = t - state.t if not math.isnan(state.t) else 0.0
+        terms = model.update(q, dq, dynamics=self.use_nominal or self.K2_matrix,
+                             jacobian_dot=False)
+        J = terms.J
+        pushes = self.pushes(q, dq, h, state.coefficients, state.side)
+
+        # Task-space pull (28) with the tuned k_p, k_x.
+        dx = model.task_error(terms.p, terms.R, ref.p_d, ref.R_d)
+        xdot = J @ dq
+        pos = self._pos_slice
+        e_vec, de_vec = dx[pos], (xdot - ref.dx_d)[pos]
+        e = math.sqrt(float(e_vec @ e_vec))
+        k_p_state = state.k_p
+        if tp.tune_kp:
+            de = float(e_vec @ de_vec) / e if e > 1e-12 else math.sqrt(float(de_vec @ de_vec))
+            k_p = k_p_state = lowpass(state.k_p, float(kp_system(e, de)), h, p.tuning_filter)
+        else:
+            k_p = tp.k_p
+        x_pos = terms.x[pos]
+        k_x, k_x_state = self._task_region_gains(x_pos, xdot[pos], h, state.k_x)
+        pull = task_pull(dx, x_pos, self._pos_rows, self.task_regions, k_p, k_x,
+                         alpha_x=tp.alpha_x, radius=tp.radius, N=self.rp.N, Ne=tp.Ne,
+                         printed=tp.printed)
+        eps_x = pull.pull
+        task_term = J.T @ eps_x
+        size = math.sqrt(float(task_term @ task_term))
+        if size > tp.pull_max:  # a bounded pull: Δε_x scaled, its direction kept
+            eps_x = eps_x * (tp.pull_max / size)
+            task_term = task_term * (tp.pull_max / size)
+
+        # A1 (34); for a redundant robot the push and the posture act in the task's null space.
+        if self.redundant:
+            JJt = J @ J.T
+            JJt[self._diag_m] += p.null_damping**2
+            N_proj = self._eye_n - J.T @ np.linalg.solve(JJt, J)
+            A1 = task_term + N_proj @ (pushes.push + p.posture_gain * (q - ref.q_d))
+            if pushes.full is not None:
+                A1 += pushes.full
+        else:
+            A1 = pushes.push + task_term
+
+        # Virtual control α1 (33).
+        s = float(eps_x @ ref.dx_d)
+        a2 = float(A1 @ A1)
+        if p.alpha1 == "min_norm":
+            v = A1 * (s / (a2 + p.alpha1_eps))
+        elif p.alpha1 == "simple":
+            v = ref.dq_d
+        else:
+            v0 = ref.dq_d if p.alpha1 == "projected" else self._resolved_rate(J, ref)
+            v = v0 + A1 * ((s - float(A1 @ v0)) / (a2 + p.alpha1_eps))
+        alpha1 = v - A1
+        z2 = dq - alpha1
+
+        # Feedforward f̂ ≈ Mα̇1 + Cα1 + G (41).
+        alpha1_dot = state.alpha1_dot
+        if self.use_nominal:
+            if p.alpha_dot == "reference":
+                ff = terms.M @ ref.ddq_d + terms.C @ alpha1 + terms.G
+            else:
+                alpha1_dot = self._alpha1_rate(alpha1, h, state)
+                ff = terms.M @ alpha1_dot + terms.C @ alpha1 + terms.G
+        else:
+            ff = np.zeros(model.n)
+        rate = None
+        if self.approximator is not None:
+            xi = self.approximator.basis(q, dq)
+            ff += self.approximator.estimate(state.theta, xi)
+            rate = self.approximator.rate(state.theta, xi, z2)
+
+        if p.boundary_layer > 0:
+            robust = self.Lambda * np.minimum(np.maximum(z2 * (1.0 / p.boundary_layer), -1.0), 1.0)
+        else:
+            robust = self.Lambda * np.sign(z2)
+        damping = p.K2_bandwidth * (terms.M @ z2) if self.K2_matrix else self.K2 * z2
+        tau_raw = -A1 - damping + ff - robust
+        log = {
+            "coefficients": pushes.coefficients,
+            "k_p": k_p,
+            "k_x": k_x,
+            "theta_norm": math.sqrt(float((state.theta * state.theta).sum())),
+            "push_norm": push_norm(pushes),
+            "potential": pushes.potential + pull.potential,
+            "z2": z2,
+            "A1": A1,
+            "alpha1": alpha1,
+            "s": s,
+        }
+        update = AFRBCUpdate(t=t, theta_rate=rate, coefficients=pushes.filtered, k_p=k_p_state,
+                             k_x=k_x_state, alpha1=alpha1, alpha1_dot=alpha1_dot,
+                             side=pushes.side)
+        return Output(self.saturate(tau_raw), tau_raw, log, update)
+
+    def _task_region_gains(self, x_pos: np.ndarray, v_pos: np.ndarray, h: float,
+                           filtered: np.ndarray) -> tuple[list[float], np.ndarray]:
+        """k_x of every internal task region, and the low-pass values to keep."""
+        tp = self.tp
+        k_x: list[float] = []
+        kept = filtered.copy()
+        for i, region in enumerate(self.task_regions):
+            r_vec = x_pos - region.center
+            dist = math.sqrt(float(r_vec @ r_vec))
+            if not tp.tune_kx:
+                k_x.append(tp.k_x)
+            elif dist >= region.a_r:
+                # Outside the transition region P_I is constant: k_x acts on nothing, and
+                # reads "none" (NA), as the paper's Fig. 14 shows away from the region.
+                k_x.append(1.0)
+            else:
+                approach = float(r_vec @ v_pos) / dist if dist > 1e-12 else 0.0
+                kept[i] = lowpass(float(filtered[i]), float(kx_system(dist - region.a, approach)),
+                                  h, self.p.tuning_filter)
+                k_x.append(float(kept[i]))
+        return k_x, kept
+
+    def _alpha1_rate(self, alpha1: np.ndarray, h: float, state: AFRBCState) -> np.ndarray:
+        """α̇1 by a low-passed difference of α1 (time constant ``alpha_dot_filter``)."""
+        if not h > 0.0 or math.isnan(float(state.alpha1[0])):
+            return state.alpha1_dot
+        k = h / (self.p.alpha_dot_filter + h)
+        return state.alpha1_dot + ((alpha1 - state.alpha1) * (k / h) - state.alpha1_dot * k)
+
+    def _resolved_rate(self, J: np.ndarray, ref: Reference) -> np.ndarray:
+        """v0 = J# ẋ_d (+ the null-space part of q̇_d), J# damped near singularities.
+
+        J# = Jᵀ(JJᵀ + λ²I)⁻¹ with λ² = λ_max²(1 − (σ_min/ε)²) below σ_min = ε (Nakamura and
+        Chiaverini's variable damping), so v0 stays bounded at a singular configuration.
+        """
+        p = self.p
+        JJt = J @ J.T
+        if JJt.shape[0] == 2:  # closed forms: this runs at 1 kHz
+            a, b, c = float(JJt[0, 0]), float(JJt[0, 1]), float(JJt[1, 1])
+            half = 0.5 * (a - c)
+            sigma_min = math.sqrt(max(0.5 * (a + c) - math.sqrt(half * half + b * b), 0.0))
+        else:
+            sigma_min = math.sqrt(max(float(np.linalg.eigvalsh(JJt)[0]), 0.0))
+        lam2 = 0.0
+        if sigma_min < p.ff_sigma_threshold:
+            lam2 = p.ff_lambda_max**2 * (1.0 - (sigma_min / p.ff_sigma_threshold) ** 2)
+        JJt[self._diag_m] += lam2
+        if JJt.shape[0] == 2:
+            a, c = a + lam2, c + lam2
+            det = a * c - b * b
+            x0, x1 = float(ref.dx_d[0]), float(ref.dx_d[1])
+            w = np.array([(c * x0 - b * x1) / det, (a * x1 - b * x0) / det])
+        else:
+            w = np.linalg.solve(JJt, ref.dx_d)
+        v0 = J.T @ w
+        if self.redundant:
+            J_pinv_J = J.T @ np.linalg.solve(JJt, J)
+            v0 = v0 + ref.dq_d - J_pinv_J @ ref.dq_d
+        return v0

@@ -1,0 +1,139 @@
+r"""The joint-space push Δε_q (27) of AFRBC: every region's push with its tuned β/η.
+
+For region i with geometry (ρ_i, ∂ρ_i/∂q, approach rate) from :meth:`Region.geometry`, the
+fuzzy tuner gives the coefficient c_i (β for external, η for internal regions), low-passed with
+time constant ``tuning_filter`` (it depends on velocities and otherwise closes a fast loop that
+chatters at 1 kHz), and :meth:`Region.push` gives that region's capped push and potential —
+the same method the finite-difference tests check. Nothing here keeps state: the filter values
+and the side each push pointed to come in and go out as arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
+
+import numpy as np
+
+from elregion.controllers.afrbc.state import lowpass
+from elregion.fuzzy import RegionTuner, table_i_system, table_ii_system
+from elregion.params import RegionParams
+from elregion.regions import JointRegion, Region
+from elregion.singularity import wrap_angle
+
+__all__ = ["PushResult", "RegionPushes"]
+
+Tuner = Callable[[np.ndarray, np.ndarray, float, float], float]
+
+
+class PushResult(NamedTuple):
+    """The push of every region at one sample.
+
+    Attributes:
+        push: Sum of the pushes that act through the task's null space on a redundant robot
+            (all of them otherwise) [rad/s], shape (n,).
+        full: Sum of the pushes that act in the full joint space (``external_push = full``),
+            shape (n,), or None.
+        potential: P_s.
+        rho: ρ of every region, shape (r,).
+        coefficients: The β/η each region used (1 outside the region), shape (r,).
+        filtered: The low-passed coefficients to keep (unchanged outside), shape (r,).
+        side: The push direction of each region (zero row outside), shape (r, n).
+    """
+
+    push: np.ndarray
+    full: np.ndarray | None
+    potential: float
+    rho: np.ndarray
+    coefficients: np.ndarray
+    filtered: np.ndarray
+    side: np.ndarray
+
+
+def make_tuner(region: Region, params: RegionParams) -> Tuner:
+    """The coefficient β/η of ``region`` as a function of (q, q̇, ρ, approach rate)."""
+    fixed = params.beta if region.kind == "external" else params.eta
+    if params.tuning == "off":
+        return lambda q, dq, rho, approach: fixed
+    if params.tuning == "tables" and isinstance(region, JointRegion):
+        # The paper's Tables I/II on the joint's own angle and rate (external: q_j − c;
+        # internal: measured from c − π, as the tables' universe is centred on q2 = π).
+        j, c = region.joint, region.value
+        if region.kind == "external":
+            return lambda q, dq, rho, approach: float(table_i_system(wrap_angle(q[j] - c),
+                                                                     dq[j]))
+        return lambda q, dq, rho, approach: float(table_ii_system(
+            wrap_angle(q[j] - c + np.pi), dq[j]))
+    tuner = RegionTuner(region.kind, rate_scale=params.rate_scale, out_max=params.beta_max)
+    return lambda q, dq, rho, approach: float(tuner(rho, approach))
+
+
+class RegionPushes:
+    """Δε_q (27) of a set of regions.
+
+    Args:
+        regions: The controller's regions (radius (1 + push_margin)·b).
+        params: Region and potential parameters (α_s, N, caps, tuning, side band).
+        n: Number of joints.
+        full_external: Let external regions push in the full joint space (returned apart).
+        tuning_filter: Time constant of the coefficients' low-pass [s] (0: none).
+    """
+
+    def __init__(self, regions: Sequence[Region], params: RegionParams, n: int, *,
+                 full_external: bool = False, tuning_filter: float = 0.0) -> None:
+        self.regions = list(regions)
+        self.params = params
+        self.n = n
+        self.full_external = full_external
+        self.tuning_filter = tuning_filter
+        self._tuners = [make_tuner(r, params) for r in self.regions]
+
+    def __len__(self) -> int:
+        return len(self.regions)
+
+    def __call__(self, q: np.ndarray, dq: np.ndarray, h: float, filtered: np.ndarray,
+                 side: np.ndarray) -> PushResult:
+        """The pushes at (q, q̇).
+
+        Args:
+            q: Joint positions [rad], shape (n,).
+            dq: Joint velocities [rad/s], shape (n,).
+            h: Time since the previous sample [s] (for the low-pass; ≤ 0 at the first).
+            filtered: The coefficients' low-passed values so far, shape (r,) (NaN: none).
+            side: Each region's push direction at the previous sample, shape (r, n).
+        """
+        p = self.params
+        r = len(self.regions)
+        push = np.zeros(self.n)
+        full = np.zeros(self.n) if self.full_external else None
+        rho = np.empty(r)
+        coefficients = np.ones(r)
+        new_filtered = filtered.copy()
+        new_side = np.zeros((r, self.n))
+        potential = 0.0
+        for i, (region, tuner) in enumerate(zip(self.regions, self._tuners)):
+            rho_i = region.rho(q)  # cheap; the gradient (a kinematic Hessian) only inside
+            rho[i] = rho_i
+            if rho_i >= 1.0:
+                continue
+            geo = region.geometry(q, dq, side[i], p.side_band)
+            raw = tuner(q, dq, geo.rho, geo.approach)
+            coef = lowpass(float(filtered[i]), raw, h, self.tuning_filter)
+            new_filtered[i] = coefficients[i] = coef
+            new_side[i] = geo.grad
+            out = region.push(geo, coef, alpha_s=p.alpha_s, N=p.N, push_max=p.push_max)
+            if full is not None and region.kind == "external":
+                full += out.push
+            else:
+                push += out.push
+            potential += out.potential
+        return PushResult(push, full, potential, rho, coefficients, new_filtered, new_side)
+
+
+def push_norm(result: PushResult) -> float:
+    """‖Δε_q‖ of both parts [rad/s]."""
+    total = float(result.push @ result.push)
+    if result.full is not None:
+        total += float(result.full @ result.full)
+    return math.sqrt(total)

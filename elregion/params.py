@@ -1,0 +1,291 @@
+"""Parameter sections of a scenario: frozen dataclasses whose fields carry their checks.
+
+Each field is made with :func:`param`, which records its kind (float, int, bool, str, vector,
+pair, names), its documentation with the unit, its range and its choices; :mod:`elregion.config`
+validates every value of a configuration file against that. A user's controller may declare its
+parameters as a plain frozen dataclass: :func:`field_meta` infers the kind from each default
+(``float``, ``int``, ``bool``, ``str``; a tuple is a vector, ``None`` a nullable number).
+
+Units are SI (rad, m, s, N·m) throughout; each field's unit is in its ``doc``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+__all__ = [
+    "AFRBCParams",
+    "DLSParams",
+    "PlantParams",
+    "RegionParams",
+    "SingularityParams",
+    "TaskSpaceParams",
+    "TrajectoryParams",
+    "TransposeParams",
+    "field_meta",
+    "param",
+    "per_joint",
+]
+
+INF = math.inf
+
+
+def param(default: Any, kind: str, doc: str, *, lo: float | None = None, lo_open: bool = False,
+          hi: float | None = None, choices: tuple | None = None, even: bool = False,
+          nullable: bool = False) -> Any:
+    """A dataclass field with its checks.
+
+    Args:
+        default: Default value (a list becomes a tuple).
+        kind: ``float``, ``int``, ``bool``, ``str``, ``vector`` (one number or one per joint),
+            ``pair`` ([lo, hi]) or ``names`` (a list of strings).
+        doc: What it is, with its unit in brackets.
+        lo: Lower bound (inclusive unless ``lo_open``).
+        lo_open: The lower bound itself is not allowed.
+        hi: Upper bound (inclusive).
+        choices: Allowed strings.
+        even: An integer that must be even.
+        nullable: ``null`` is allowed.
+    """
+    meta = {"kind": kind, "doc": doc, "lo": lo, "lo_open": lo_open, "hi": hi,
+            "choices": choices, "even": even, "nullable": nullable}
+    if isinstance(default, list):
+        default = tuple(default)
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class RegionParams:
+    """Joint-space singular regions and their potential, eqs. (9)–(12), (15), (27)."""
+
+    b_external: float = param(math.pi / 12, "float", "radius b_E of external regions [rad]", lo=0,
+                           lo_open=True)
+    b_internal: float = param(math.pi / 12, "float", "radius b_I of internal regions [rad]", lo=0,
+                           lo_open=True)
+    N: int = param(2, "int", "even order N >= 2 of the potentials", lo=2, even=True)
+    alpha_s: float = param(2.0, "float", "alpha_s of eq. (15) [-] (paper: 0.25)", lo=0,
+                        lo_open=True)
+    normalized: bool = param(True, "bool",
+                             "f = b²/d² − 1 (true) or the paper's 1/d² − 1/b² (false)")
+    push_max: float = param(6.0, "float", "cap on each region's push |Δε_q| [rad/s] (inf: none)",
+                         lo=0, lo_open=True)
+    push_margin: float = param(0.05, "float", "the push acts out to (1 + margin)·b, so that an arm "
+                            "pulled towards a target inside a region settles outside it rather "
+                            "than on its boundary [-]", lo=0, hi=2.0)
+    side_band: float = param(0.01, "float", "closer than ρ = side_band to a singular set the push "
+                          "keeps the side it pointed to at the previous sample, so that "
+                          "measurement noise (ρ ≈ 4e-4 for 1e-4 rad on the Panda) cannot flip it "
+                          "at the set (0: always re-read) [-]",
+                          lo=0, hi=1.0)
+    tuning: str = param("region", "str", "fuzzy tuning of beta/eta: off, tables (Tables I/II on "
+                     "q_j and its rate), region (normalised distance and approach rate)",
+                     choices=("off", "tables", "region"))
+    beta: float = param(10.0, "float", "beta when tuning is off [-]", lo=0, lo_open=True)
+    eta: float = param(10.0, "float", "eta when tuning is off [-]", lo=0, lo_open=True)
+    beta_max: float = param(10.0, "float", "largest beta/eta of the fuzzy tuner [-]", lo=0,
+                         lo_open=True)
+    rate_scale: float = param(1.0, "float", "approach rate that counts as high [rad/s]", lo=0,
+                           lo_open=True)
+
+
+@dataclass(frozen=True)
+class TaskSpaceParams:
+    """Task-space potentials, eqs. (16)–(22), (28)–(30)."""
+
+    alpha_x: float = param(20.0, "float", "alpha_x of eq. (22) [-] (paper: 0.2)", lo=0,
+                        lo_open=True)
+    radius: float = param(1.0, "float", "tracking-region radius x_b − x_d [m]", lo=0, lo_open=True)
+    Ne: int = param(2, "int", "even order of the tracking-region function (16)", lo=2, even=True)
+    pull_max: float = param(3.0, "float", "cap on the joint-space task pull |Jᵀ Δε_x| [rad/s] "
+                         "(inf: none): a large error must not ask for a runaway speed", lo=0,
+                         lo_open=True)
+    k_p: float = param(10.0, "float", "k_p when its tuning is off [-]", lo=0, lo_open=True)
+    k_x: float = param(10.0, "float", "k_x when its tuning is off [-]", lo=0, lo_open=True)
+    tune_kp: bool = param(True, "bool", "fuzzy tuning of k_p (designed table)")
+    tune_kx: bool = param(True, "bool", "fuzzy tuning of k_x (designed table)")
+    internal_margin: float = param(0.03, "float", "radius a of an internal task region beyond the "
+                                "set's image [m]", lo=0)
+    transition: float = param(0.04, "float", "width a_r − a of the transition region [m]", lo=0,
+                           lo_open=True)
+    Ni: int = param(2, "int", "even order of the internal-region functions (18)–(19)", lo=2,
+                 even=True)
+    internal_regions: bool = param(True, "bool", "use task-space regions of internal sets")
+    printed: bool = param(False, "bool", "use (22) and (29) exactly as printed")
+
+
+@dataclass(frozen=True)
+class AFRBCParams:
+    """The adaptive fuzzy-region-based controller, eqs. (33), (42), (43)."""
+
+    K2: Any = param(None, "vector", "gain K2 of (42) [N·m·s/rad], one value or one per joint "
+                 "(paper: [1.5, 1.2]; null: the inertia-weighted K2(q) = K2_bandwidth · M̂(q))",
+                 lo=0, nullable=True)
+    K2_bandwidth: float = param(40.0, "float", "κ of K2(q) = κ M̂(q) when K2 is null [1/s]", lo=0,
+                             lo_open=True)
+    Lambda: Any = param(None, "vector", "robust gain Λ = diag(w_M) of (42) [N·m] (null: 0 with "
+                     "the inertia-weighted K2, else half of K2 times the boundary layer)", lo=0,
+                     nullable=True)
+    boundary_layer: float = param(0.05, "float", "boundary layer of Λ sat(z2/φ) [rad/s] "
+                               "(0: the paper's sgn)", lo=0)
+    gamma: Any = param(None, "vector", "adaptation gain Γ of (43), one value or one per joint [-] "
+                    "(paper: 0.1; null: Γ_j = gamma_inertia · M̂_jj(q_home))", lo=0,
+                    nullable=True)
+    gamma_inertia: float = param(200.0, "float", "Γ_j per unit of joint inertia when gamma is null "
+                              "[1/(kg·m²)]: one Γ for every joint adapts a light wrist hundreds "
+                              "of times faster than a shoulder", lo=0)
+    theta_max: float = param(50.0, "float", "bound on every |Θ̂ entry| [N·m] (inf: unprotected)",
+                          lo=0, lo_open=True)
+    alpha1: str = param("resolved", "str", "virtual control: min_norm (eq. 33 read as the "
+                     "minimum-norm solution), simple (q̇_d − A1), projected (closest to q̇_d), "
+                     "resolved (closest to the damped resolved rate J#ẋ_d)",
+                     choices=("min_norm", "simple", "projected", "resolved"))
+    ff_sigma_threshold: float = param(0.05, "float", "resolved: σ_min below which J# is damped [m]",
+                                   lo=0, lo_open=True)
+    ff_lambda_max: float = param(0.05, "float", "resolved: largest damping of J# [m]", lo=0)
+    alpha1_eps: float = param(0.1, "float", "regularisation ε of (33) [(rad/s)²]: the correction "
+                           "is damped where |A1| < √ε, where it is ill-conditioned", lo=0,
+                           lo_open=True)
+    feedforward: str = param("nominal_fuzzy", "str", "fuzzy (the paper's approximator alone), "
+                          "nominal_fuzzy (Pinocchio's nominal model + fuzzy residual), nominal",
+                          choices=("fuzzy", "nominal_fuzzy", "nominal"))
+    approximator: str = param("per_joint", "str", "full (one basis over all inputs, p^m rules) or "
+                           "per_joint (one basis per joint over its own inputs)",
+                           choices=("full", "per_joint"))
+    inputs: str = param("q", "str", "approximator inputs: q or q_dq", choices=("q", "q_dq"))
+    sets: int = param(6, "int", "Gaussian sets per approximator input", lo=2)
+    q_range: Any = param(None, "pair", "[lo, hi] of the q sets [rad] (null: the trajectory's span "
+                      "± 0.3 rad)", nullable=True)
+    dq_range: Any = param([-1.0, 1.0], "pair", "[lo, hi] of the q̇ sets [rad/s]")
+    basis_sigma: float | None = param(None, "float", "Gaussian width of the sets (null: spacing)",
+                                   lo=0, lo_open=True, nullable=True)
+    alpha_dot: str = param("filtered", "str", "α̇1 for the nominal feedforward: filtered "
+                        "(differentiated α1, low-passed) or reference (q̈_d)",
+                        choices=("filtered", "reference"))
+    alpha_dot_filter: float = param(0.01, "float", "time constant of the α̇1 filter [s]", lo=0)
+    tuning_filter: float = param(0.02, "float", "time constant of a low-pass on the tuned β/η, "
+                              "k_p, k_x [s] (0: none). They depend on velocities, so unfiltered "
+                              "they close a fast, high-gain velocity loop that chatters at 1 kHz",
+                              lo=0)
+    external_push: str = param("null_space", "str", "redundant robots: the push of an external "
+                            "region acts in the task's null space like the internal regions' "
+                            "(null_space), or in the full joint space (full: it may then move "
+                            "the tool, giving up some tracking). The one region of a robot's "
+                            "coupled sets counts as external if any of them is",
+                            choices=("null_space", "full"))
+    posture_gain: float = param(2.0, "float", "null-space posture gain of redundant robots [1/s]",
+                             lo=0)
+    null_damping: float = param(0.01, "float", "damping of the null-space projector [m]", lo=0,
+                             lo_open=True)
+
+
+@dataclass(frozen=True)
+class DLSParams:
+    """Task-space computed torque with a (damped) inverse Jacobian: dls and pinv baselines."""
+
+    kp: float = param(100.0, "float", "task stiffness per unit mass [1/s²]", lo=0)
+    kd: float = param(20.0, "float", "task damping per unit mass [1/s]", lo=0)
+    sigma_threshold: float = param(0.05, "float", "σ_min below which damping starts [m] "
+                                "(Nakamura/Chiaverini variable damping)", lo=0, lo_open=True)
+    lambda_max: float = param(0.05, "float", "largest damping λ [m]", lo=0)
+    posture_gain: float = param(10.0, "float", "null-space posture stiffness [1/s²]", lo=0)
+    joint_damping: float = param(5.0, "float", "null-space joint damping [1/s]", lo=0)
+
+
+@dataclass(frozen=True)
+class TransposeParams:
+    """Jacobian-transpose PD with gravity compensation."""
+
+    kp: float = param(2000.0, "float", "task stiffness [N/m]", lo=0)
+    kd: float = param(60.0, "float", "task damping [N·s/m]", lo=0)
+    joint_damping: float = param(1.0, "float", "joint damping [N·m·s/rad]", lo=0)
+
+
+@dataclass(frozen=True)
+class PlantParams:
+    """What the controller does not see: friction, disturbance, sensor noise, torque limits."""
+
+    viscous: Any = param(0.0, "vector", "viscous friction [N·m·s/rad]", lo=0)
+    coulomb: Any = param(0.0, "vector", "Coulomb friction [N·m]", lo=0)
+    coulomb_speed: float = param(0.01, "float", "speed of the smooth Coulomb law tanh(q̇/v) "
+                              "[rad/s]", lo=0, lo_open=True)
+    tau_ext: Any = param(0.0, "vector", "external torque τ_e [N·m], constant", nullable=False)
+    tau_ext_window: Any = param(None, "pair", "[t0, t1] when τ_e acts [s] (null: always)",
+                             nullable=True)
+    noise_q: float = param(0.0, "float", "std of position noise [rad]", lo=0)
+    noise_dq: float = param(0.0, "float", "std of velocity noise [rad/s]", lo=0)
+    torque_limit: Any = param(None, "vector", "torque limits [N·m] (null: the URDF effort)",
+                           lo=0, lo_open=True, nullable=True)
+    substeps: int = param(1, "int", "RK4 steps per control period", lo=1)
+
+
+@dataclass(frozen=True)
+class TrajectoryParams:
+    """Desired joint trajectory q_d(t); x_d = FK(q_d), as the paper's (51)."""
+
+    kind: str = param("sinusoid", "str", "paper51 (eq. 51), sinusoid or hold",
+                   choices=("paper51", "sinusoid", "hold"))
+    center: Any = param(None, "vector", "centre of the sinusoid [rad] (null: q_home)",
+                     nullable=True)
+    amplitude: Any = param(0.3, "vector", "amplitude [rad]")
+    frequency: Any = param(0.1, "vector", "frequency [Hz]", lo=0)
+    phase: Any = param(0.0, "vector", "phase [rad]")
+
+
+@dataclass(frozen=True)
+class SingularityParams:
+    """Discovery of the singular sets."""
+
+    measure: str | None = param(None, "str", "abs_det, sigma_min or manipulability (null: auto)",
+                             choices=("abs_det", "sigma_min", "manipulability"), nullable=True)
+    samples: int | None = param(None, "int", "random starts (null: 48 per joint)", lo=1,
+                             nullable=True)
+    seed: int = param(0, "int", "seed of the starts")
+
+
+
+def per_joint(value: Any, n: int, name: str) -> Any:
+    """One value, or one per joint, as an array of shape (n,).
+
+    Raises:
+        InvalidParameter: ``value`` has neither one nor n entries.
+    """
+    import numpy as np
+
+    from elregion.exceptions import InvalidParameter
+
+    arr = np.atleast_1d(np.asarray(value, dtype=float))
+    if arr.size == 1:
+        arr = np.full(n, float(arr[0]))
+    if arr.shape != (n,):
+        raise InvalidParameter(name, arr.tolist(), f"one value or {n} values (one per joint)")
+    return arr
+
+
+
+def field_meta(f: dataclasses.Field) -> dict[str, Any]:
+    """The checks of a parameter field: its :func:`param` metadata, or inferred from its default.
+
+    A field without metadata (a user's plain dataclass) is typed by its default: bool, int,
+    float, str; a tuple or list is a vector of numbers; None is a nullable number.
+    """
+    if "kind" in f.metadata:
+        return dict(f.metadata)
+    default = f.default
+    if default is dataclasses.MISSING and f.default_factory is not dataclasses.MISSING:
+        default = f.default_factory()
+    kind, nullable = "float", False
+    if isinstance(default, bool):
+        kind = "bool"
+    elif isinstance(default, int):
+        kind = "int"
+    elif isinstance(default, str):
+        kind = "str"
+    elif isinstance(default, (tuple, list)):
+        kind = "vector"
+    elif default is None:
+        nullable = True
+    return {"kind": kind, "doc": f.name, "lo": None, "lo_open": False, "hi": None,
+            "choices": None, "even": False, "nullable": nullable}

@@ -1,0 +1,153 @@
+"""The controller contract for every registered controller: pure compute, explicit state."""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+
+import numpy as np
+import pytest
+
+from elregion.controllers.base import Output
+from elregion.exceptions import InvalidMeasurement, InvalidParameter
+from elregion.registry import available_controllers
+from elregion.sim import simulate
+from tests.conftest import scenario
+
+
+def _snapshot(value):
+    """A deep copy of a state or output (arrays copied), for bitwise comparison."""
+    return copy.deepcopy(value)
+
+
+def _equal(a, b) -> bool:
+    """Bitwise equality of nested states/outputs (NaN equals NaN)."""
+    if dataclasses.is_dataclass(a) and not isinstance(a, type):
+        return type(a) is type(b) and all(
+            _equal(getattr(a, f.name), getattr(b, f.name)) for f in dataclasses.fields(a))
+    if isinstance(a, tuple) and not isinstance(a, np.ndarray):
+        return isinstance(b, tuple) and len(a) == len(b) and all(
+            _equal(x, y) for x, y in zip(a, b))
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_equal(a[k], b[k]) for k in a)
+    if isinstance(a, (np.ndarray, float, int, np.floating)) and not isinstance(a, bool):
+        return np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
+    return a == b
+
+
+@pytest.fixture(scope="module", params=[c for c in available_controllers()
+                                        if c in ("afrbc", "region", "dls", "pinv", "transpose")])
+def setup(request, build):
+    return build(scenario(duration=0.3, controller=request.param))
+
+
+def _states(setup, k: int = 40):
+    """States along a short closed loop (so filters and Θ̂ are not at their initial values)."""
+    r = simulate(setup)
+    ctrl, states, state = setup.controller, [], setup.controller.initial_state()
+    for i in range(k):
+        states.append(state)
+        state = ctrl.advance(state, ctrl.compute(float(r.t[i]), r.q[i], r.dq[i], state),
+                             setup.scenario.dt)
+    return r, states
+
+
+def test_compute_is_pure_and_repeatable(setup) -> None:
+    ctrl = setup.controller
+    r, states = _states(setup)
+    for k in (0, 5, 39):
+        state, before = states[k], _snapshot(states[k])
+        t, q, dq = float(r.t[k]), r.q[k] + 1e-3, r.dq[k] - 1e-2
+        outs = [ctrl.compute(t, q, dq, state) for _ in range(4)]
+        assert _equal(state, before)  # the state is not touched
+        for other in outs[1:]:
+            assert _equal(other, outs[0])  # bit-identical, however often it is asked
+        # Asking at other states in between changes nothing for this one.
+        ctrl.compute(t, -q, 3 * dq, states[1])
+        assert _equal(ctrl.compute(t, q, dq, state), outs[0])
+        assert isinstance(outs[0], Output) and outs[0].tau.shape == (setup.robot.n,)
+
+
+def test_advance_is_pure_and_the_only_thing_that_moves_the_state(setup) -> None:
+    ctrl = setup.controller
+    r, states = _states(setup)
+    state = states[10]
+    out = ctrl.compute(float(r.t[10]), r.q[10], r.dq[10], state)
+    before, out_before = _snapshot(state), _snapshot(out)
+    first = ctrl.advance(state, out, 1e-3)
+    assert _equal(ctrl.advance(state, out, 1e-3), first)
+    assert _equal(state, before) and _equal(out, out_before)
+
+
+def test_step_equals_compute_then_advance_as_the_simulator_runs(setup) -> None:
+    r = simulate(setup)
+    online = setup.controller
+    online.set_trajectory(setup.trajectory)
+    for k in range(4):  # the state is carried from call to call
+        tau = online.step(float(r.t[k]), r.q[k] + _noise(setup, k, "q"),
+                          r.dq[k] + _noise(setup, k, "dq"))
+        np.testing.assert_allclose(tau, r.tau[k], rtol=1e-12, atol=1e-12)
+
+
+def _noise(setup, k: int, which: str) -> np.ndarray:
+    """The sensor noise the simulator added at sample k (same seed and order)."""
+    plant, n = setup.scenario.plant, setup.robot.n
+    steps = int(round(setup.scenario.duration / setup.scenario.dt))
+    rng = np.random.default_rng(setup.scenario.seed)
+    nq = rng.normal(scale=plant.noise_q, size=(steps + 1, n)) if plant.noise_q else None
+    ndq = rng.normal(scale=plant.noise_dq, size=(steps + 1, n)) if plant.noise_dq else None
+    values = nq if which == "q" else ndq
+    return np.zeros(n) if values is None else values[k]
+
+
+@pytest.mark.parametrize("bad", ["nan_q", "inf_dq", "nan_t", "short_q", "backwards_t"])
+def test_a_bad_measurement_is_refused_and_changes_nothing(setup, bad) -> None:
+    ctrl = setup.controller
+    n = setup.robot.n
+    q0, dq0 = setup.q0, np.zeros(n)
+    ctrl.set_trajectory(setup.trajectory)
+    ctrl.step(0.0, q0, dq0)
+    ctrl.step(0.001, q0 + 1e-3, dq0 + 0.01)
+    kept = _snapshot(ctrl._state)
+    q, dq, t = q0 + 2e-3, dq0 + 0.02, 0.002
+    if bad == "nan_q":
+        q = q.copy()
+        q[0] = np.nan
+    elif bad == "inf_dq":
+        dq = dq.copy()
+        dq[-1] = np.inf
+    elif bad == "nan_t":
+        t = float("nan")
+    elif bad == "short_q":
+        q = q[:-1]
+    else:
+        t = 0.0005
+    with pytest.raises(InvalidMeasurement):
+        ctrl.step(t, q, dq)
+    assert _equal(ctrl._state, kept)
+    # The next good sample gets the torque it would have got without the bad one.
+    after = ctrl.step(0.003, q0 + 3e-3, dq0 + 0.03)
+    ctrl.set_trajectory(setup.trajectory)  # the same samples again, without the bad one
+    ctrl.step(0.0, q0, dq0)
+    ctrl.step(0.001, q0 + 1e-3, dq0 + 0.01)
+    np.testing.assert_array_equal(after, ctrl.step(0.003, q0 + 3e-3, dq0 + 0.03))
+
+
+def test_step_needs_a_trajectory(setup) -> None:
+    ctrl = copy.copy(setup.controller)
+    ctrl._trajectory = None
+    with pytest.raises(InvalidParameter, match="set_trajectory"):
+        ctrl.step(0.0, setup.q0, np.zeros(setup.robot.n))
+
+
+def test_declared_channels_are_what_compute_logs(setup) -> None:
+    ctrl = setup.controller
+    out = ctrl.compute(0.0, setup.q0, np.zeros(setup.robot.n), ctrl.initial_state())
+    for name, channel in ctrl.channels.items():
+        assert name in out.log, name
+        assert np.shape(out.log[name]) == channel.shape, name
+        assert channel.unit and channel.doc
+    r = simulate(setup)
+    assert set(r.channels) == set(ctrl.channels)
+    for name, channel in ctrl.channels.items():
+        assert r.channels[name].shape == (len(r.t), *channel.shape)
