@@ -2,26 +2,65 @@
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
+import os
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
 from elregion.cli import main
-from tests.conftest import EXO_URDF, planar_urdf
+from tests.conftest import EXO_URDF, ROOT, planar_urdf
 
 
-def run(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    """Run the CLI in a fresh interpreter, as a user would."""
-    return subprocess.run(
-        [sys.executable, "-m", "elregion.cli", *args],
-        capture_output=True, text=True, cwd=cwd, timeout=600,
-    )
+@dataclass
+class Ran:
+    """What a command printed and returned."""
+
+    returncode: int
+    stdout: str
+    stderr: str
 
 
-def assert_bad_input(proc: subprocess.CompletedProcess, *fragments: str) -> None:
+def run(*args: str, cwd: Path | None = None) -> Ran:
+    """Run the command line in this process (``main``), capturing what it prints."""
+    out, err = io.StringIO(), io.StringIO()
+    old = Path.cwd()
+    try:
+        if cwd is not None:
+            os.chdir(cwd)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                code = main(list(args))
+            except SystemExit as e:  # argparse's own errors and --help
+                code = int(e.code or 0)
+    finally:
+        os.chdir(old)
+    return Ran(code, out.getvalue(), err.getvalue())
+
+
+def test_the_installed_command_maps_errors_to_exit_codes(tmp_path) -> None:
+    # The one test through a fresh interpreter, as a user runs it: bad input is one line and
+    # exit code 2, nothing written; a good command exits 0.
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT),
+                                                       os.environ.get("PYTHONPATH", "")]))
+    bad = subprocess.run([sys.executable, "-m", "elregion", "simulate", "--q0", "0.1,9",
+                          "--json", str(tmp_path / "m.json")], capture_output=True, text=True,
+                         env=env, timeout=300)
+    assert_bad_input(bad, "outside")
+    assert not list(tmp_path.iterdir())
+    good = subprocess.run([sys.executable, "-m", "elregion", "fuzzy-surface", "--system", "kp",
+                           "--out", str(tmp_path / "kp.png")], capture_output=True, text=True,
+                          env=env, timeout=300)
+    assert good.returncode == 0, good.stderr
+    assert (tmp_path / "kp.png").stat().st_size > 1000
+
+
+def assert_bad_input(proc, *fragments: str) -> None:
     assert proc.returncode == 2, proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1, proc.stderr

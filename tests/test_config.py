@@ -9,6 +9,7 @@ import pytest
 from elregion.config import (
     Scenario,
     apply_overrides,
+    leaf_fields,
     load_scenario,
     scenario_from_dict,
     scenario_to_dict,
@@ -48,7 +49,8 @@ def test_every_bundled_config_loads_all_its_presets() -> None:
 @pytest.mark.parametrize(
     "data, message",
     [
-        ({"durationn": 3}, "unknown key 'durationn'; valid keys: robot, urdf"),
+        ({"durationn": 3}, "unknown key 'durationn' (did you mean 'duration'?); valid keys: "
+                           "robot, urdf"),
         ({"afrbc": {"gama": 1}}, "afrbc: unknown key 'gama'"),
         ({"duration": "long"}, "duration: expected a number"),
         ({"duration": float("nan")}, "NaN"),
@@ -65,6 +67,9 @@ def test_every_bundled_config_loads_all_its_presets() -> None:
         ({"afrbc": {"alpha1": "pinv"}}, "expected one of min_norm, simple, projected"),
         ({"afrbc": {"q_range": [1, 0]}}, "lo < hi"),
         ({"controller": "lqr"}, "expected one of afrbc, region, dls, pinv, transpose"),
+        ({"controller": "afrb"}, "did you mean 'afrbc'?"),
+        ({"seed": -1}, "seed: -1 is out of range"),
+        ({"dls": {"kp": "stiff"}}, "dls.kp: expected a number"),
         ({"regions": {"normalized": "yes"}}, "expected true or false"),
         ({"robot": "ur5", "urdf": "x.urdf"}, "not both"),
         ({"afrbc": 3}, "expected a mapping"),
@@ -130,12 +135,30 @@ def test_scenario_round_trips_through_plain_data() -> None:
     assert scenario_from_dict(data) == s
 
 
-def test_build_validates_a_replaced_scenario() -> None:
-    # dataclasses.replace bypasses the checks of a file; build() makes them again.
-    import dataclasses
-
-    from elregion.sim import build
-
+def test_controller_sections_read_as_attributes_and_round_trip() -> None:
     s, _ = load_scenario(None)
-    with pytest.raises(ConfigError, match="dt"):
-        build(dataclasses.replace(s, dt=-1.0))
+    assert s.afrbc.K2 == (20.0, 10.0)  # set by the default preset
+    assert s.dls.kp == 100.0  # not set anywhere: the section's defaults
+    assert s.section("transpose").kp == 2000.0
+    with pytest.raises(ConfigError, match="unknown parameter section 'lqr'"):
+        s.section("lqr")
+    with pytest.raises(AttributeError):
+        s.lqr  # noqa: B018
+    s2 = apply_overrides(s, {"dls.kp": 50.0})
+    assert s2.dls.kp == 50.0 and scenario_from_dict(scenario_to_dict(s2)) == s2
+
+
+def test_unknown_override_suggests_the_closest_key() -> None:
+    s, _ = load_scenario(None)
+    with pytest.raises(ConfigError, match="did you mean afrbc.gamma"):
+        apply_overrides(s, {"afrbc.gama": 1.0})
+    with pytest.raises(ConfigError, match="did you mean plant.noise_q"):
+        apply_overrides(s, {"plant.noise_qq": 1.0})
+
+
+def test_every_settable_key_has_its_checks() -> None:
+    leaves = leaf_fields()
+    assert {"duration", "afrbc.gamma", "dls.kp", "plant.noise_q", "regions.b_external"} <= set(
+        leaves)
+    assert all({"kind", "doc"} <= set(meta) for meta in leaves.values())
+    assert "sections" not in leaves

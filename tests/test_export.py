@@ -5,10 +5,7 @@ from __future__ import annotations
 import base64
 import dataclasses
 import math
-import os
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -16,12 +13,12 @@ import pytest
 import umsgpack
 
 from elregion import Robot
-from elregion.config import load_scenario
-from elregion.sim import build, simulate
+from elregion.cli import main
+from elregion.sim import simulate
 from elregion.viz import export
 from elregion.viz.export import APPROACH_RHO, export_result_html, region_shapes
 from elregion.viz.meshcat_html import RegionShape, RegionTrace, export_html
-from tests.conftest import BOOM
+from tests.conftest import BOOM, scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE_BUDGET = 5_000_000  # [bytes] for a 20 s run (issue 7)
@@ -51,20 +48,16 @@ def projected_size(path: Path, duration: float, target: float = 20.0) -> float:
     return len(html) + animation * (target / duration - 1.0) + paths_cap
 
 
-def short_run(config: str | None, duration: float, preset: str | None = None):
-    scenario, name = load_scenario(config, preset)
-    setup = build(dataclasses.replace(scenario, duration=duration), name)
+@pytest.fixture(scope="module")
+def exo_run(build):
+    setup = build(scenario(duration=2.0), "default")
     return setup, simulate(setup)
 
 
 @pytest.fixture(scope="module")
-def exo_run():
-    return short_run(None, 2.0)
-
-
-@pytest.fixture(scope="module")
-def ur5_wrist_run():
-    return short_run(str(ROOT / "configs" / "ur5.yaml"), 1.0, "wrist")
+def ur5_wrist_run(build):
+    setup = build(scenario("ur5", "wrist", duration=1.0), "wrist")
+    return setup, simulate(setup)
 
 
 # ----------------------------------------------------------------------------- planar robot
@@ -166,12 +159,13 @@ def test_panda_page_of_a_short_run_is_under_the_per_second_budget(tmp_path) -> N
 # ----------------------------------------------------------------------------- one sample
 def test_a_run_of_one_sample_is_exported(exo_run, tmp_path) -> None:
     setup, result = exo_run
+    k = len(result.t)
     first = {
         f.name: getattr(result, f.name)[:1] for f in dataclasses.fields(result)
-        if isinstance(getattr(result, f.name), np.ndarray) and f.name not in
-        ("torque_limit", "position_axes")
+        if isinstance(getattr(result, f.name), np.ndarray) and len(getattr(result, f.name)) == k
     }
-    one = dataclasses.replace(result, **first, diverged=True, diverged_at=0.0)
+    one = dataclasses.replace(result, **first, diverged=True, diverged_at=0.0,
+                              channels={n: v[:1] for n, v in result.channels.items()})
     out = tmp_path / "one.html"
     export_result_html(setup, one, out)
     objects = objects_of(out.read_text())
@@ -180,19 +174,13 @@ def test_a_run_of_one_sample_is_exported(exo_run, tmp_path) -> None:
     )
 
 
-
-
-def test_a_run_diverging_at_once_writes_its_html_and_exits_3(tmp_path) -> None:
+def test_a_run_diverging_at_once_writes_its_html_and_exits_3(tmp_path, capsys) -> None:
     cfg = tmp_path / "boom.yaml"
     cfg.write_text(BOOM)
-    path = os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")])
-    env = dict(os.environ, PYTHONPATH=path)
-    proc = subprocess.run(
-        [sys.executable, "-m", "elregion.cli", "simulate", "--config", str(cfg), "--quiet",
-         "--html", str(tmp_path / "a.html"), "--out", str(tmp_path / "r.npz")],
-        capture_output=True, text=True, env=env, timeout=120,
-    )
-    assert proc.returncode == 3, proc.stderr
-    assert "diverged" in proc.stderr and "error" not in proc.stderr
+    code = main(["simulate", "--config", str(cfg), "--quiet", "--html", str(tmp_path / "a.html"),
+                 "--out", str(tmp_path / "r.npz")])
+    err = capsys.readouterr().err
+    assert code == 3, err
+    assert "diverged" in err and "error" not in err
     assert len(np.load(tmp_path / "r.npz")["t"]) == 1  # diverged at the first step
     assert "/meshcat/elregion/paths/actual" in objects_of((tmp_path / "a.html").read_text())

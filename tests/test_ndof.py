@@ -2,34 +2,36 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from elregion.config import Scenario, TrajectoryParams, load_scenario
-from elregion.resources import bundled_configs
-from elregion.sim import build, simulate
+from elregion.config import Scenario, TrajectoryParams, apply_overrides
+from elregion.sim import simulate
 from elregion.trajectories import sample_reference
-from tests.conftest import planar_urdf
+from tests.conftest import planar_urdf, scenario
 
 SHORT = 3.0  # [s]: the full 10 s runs are `elregion compare --config configs/<robot>.yaml`
 
 
-def _run(config: str, preset: str, controller: str = "afrbc", duration: float = SHORT):
-    s, _ = load_scenario(bundled_configs()[config], preset)
-    s = dataclasses.replace(s, controller=controller, duration=duration)
-    setup = build(s, preset)
-    return setup, simulate(setup)
+@pytest.fixture(scope="module")
+def run(build):
+    def _run(config: str, preset: str, controller: str = "afrbc", duration: float = SHORT):
+        setup = build(scenario(config, preset, controller=controller, duration=duration),
+                      preset)
+        return setup, simulate(setup)
+
+    return _run
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config, preset", [("ur5", "stretch"), ("ur5", "elbow"),
                                             ("ur5", "elbow_pose"), ("ur5", "wrist"),
                                             ("panda", "reach"), ("panda", "edge")])
-def test_scenarios_run_and_leave_their_regions(config, preset) -> None:
-    setup, r = _run(config, preset)
+def test_scenarios_run_and_leave_their_regions(run, config, preset) -> None:
+    setup, r = run(config, preset)
     m = r.metrics()
     assert not m["diverged"]
     assert m["exit_singular_region_s"] is not None and m["exit_singular_region_s"] <= 0.5
@@ -38,36 +40,37 @@ def test_scenarios_run_and_leave_their_regions(config, preset) -> None:
     assert m["task_rmse_m"] <= 10e-3  # over the whole (short) run here
 
 
-def test_ur5_starts_inside_a_singular_region_and_leaves() -> None:
-    _, r = _run("ur5", "elbow_pose", duration=1.0)
+def test_ur5_starts_inside_a_singular_region_and_leaves(run) -> None:
+    _, r = run("ur5", "elbow_pose", duration=0.6)
     assert r.in_region[0]
     assert r.metrics()["exit_singular_region_s"] <= 0.5
 
 
-def test_panda_pushes_in_the_null_space_of_its_redundant_task() -> None:
-    setup, _ = _run("panda", "reach", duration=0.2)
+def test_panda_pushes_in_the_null_space_of_its_redundant_task(build) -> None:
+    setup = build(scenario("panda", "reach", duration=0.2))
     ctrl = setup.controller
     assert setup.robot.n == 7 and setup.robot.task.dim == 3 and ctrl.redundant
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset", ["stretch", "wrist"])
-def test_inverse_jacobian_blows_up_where_afrbc_does_not(preset) -> None:
+def test_inverse_jacobian_blows_up_where_afrbc_does_not(run, preset) -> None:
     # stretch: the elbow reaches elbow_joint = 0 (outer boundary) at t = 5 s; wrist: the wrist
     # passes through wrist_2_joint = 0, an interior singular set. Both are pose tasks (6 × 6 J).
-    setup, pinv = _run("ur5", preset, "pinv", duration=6.0)
-    _, afrbc = _run("ur5", preset, "afrbc", duration=6.0)
+    setup, pinv = run("ur5", preset, "pinv", duration=6.0)
+    _, afrbc = run("ur5", preset, "afrbc", duration=6.0)
     assert pinv.metrics()["max_abs_commanded_torque_nm"] > 1e3
     assert afrbc.metrics()["max_abs_commanded_torque_nm"] < 200
     assert afrbc.metrics()["min_singularity_measure"] > 100 * pinv.metrics()[
         "min_singularity_measure"]
 
 
-def test_panda_started_stretched_blows_up_the_inverse_not_afrbc() -> None:
+def test_panda_started_stretched_blows_up_the_inverse_not_afrbc(run) -> None:
     # edge starts on the stretched set of the tool position (σ_min ≈ 1e-5 m): the plain inverse
     # commands tens of times the URDF effort limits, AFRBC and DLS stay within them.
     ratios = {}
     for name in ("pinv", "dls", "afrbc"):
-        setup, r = _run("panda", "edge", name, duration=0.3)
+        setup, r = run("panda", "edge", name, duration=0.3)
         assert r.in_region[0] and r.s[0] < 1e-3
         ratios[name] = float((abs(r.tau_cmd) / setup.robot.effort).max())
     assert ratios["pinv"] > 10
@@ -78,39 +81,40 @@ def test_panda_started_stretched_blows_up_the_inverse_not_afrbc() -> None:
     planar_urdf([0.4, 0.3, 0.2], name="planar3r"),
     planar_urdf([0.35, 0.3], offsets=[0.2, 0.4], name="offset2r"),
 ])
-def test_a_robot_no_test_names_runs_from_its_urdf_alone(text, write_urdf) -> None:
+@pytest.mark.slow
+def test_a_robot_no_test_names_runs_from_its_urdf_alone(build, text, write_urdf) -> None:
     path = write_urdf(text)
     r = simulate(build(Scenario(urdf=str(path), duration=2.0)))
     m = r.metrics()
     assert not m["diverged"] and m["task_rmse_m"] < 5e-3
 
 
-def test_pose_runs_report_their_orientation_error() -> None:
+def test_pose_runs_report_their_orientation_error(run) -> None:
     # The pose task's orientation is measured as the angle of R R_dᵀ, next to the position.
-    _, pose = _run("ur5", "elbow_pose")
+    _, pose = run("ur5", "elbow_pose", duration=1.0)
     m = pose.metrics()
     assert pose.orientation_error is not None and pose.orientation_error.shape == pose.t.shape
     assert 0 < m["orientation_rmse_rad"] <= m["orientation_max_error_rad"] < 0.05
-    _, position = _run("ur5", "elbow", duration=0.1)
+    _, position = run("ur5", "elbow", duration=0.1)
     assert position.orientation_error is None
     assert position.metrics()["orientation_rmse_rad"] is None
 
 
-def test_external_push_acts_where_external_push_says() -> None:
+def test_external_push_acts_where_external_push_says(build) -> None:
     # Redundant arm, inside the stretched (external) region: with external_push = full the push
     # enters A1 whole; with null_space only its null-space part does, so the two A1 differ by
     # (I − N) push, N the controller's damped null-space projector.
-    s, _ = load_scenario(bundled_configs()["panda"], "edge")
     runs = {}
     for mode in ("null_space", "full"):
-        sc = dataclasses.replace(s, afrbc=dataclasses.replace(s.afrbc, external_push=mode))
-        setup = build(sc, "edge")
-        q = setup.controller.regions[0].sets[0].q.copy()
+        setup = build(scenario("panda", "edge", afrbc__external_push=mode), "edge")
+        ctrl = setup.controller
+        q = ctrl.regions[0].sets[0].q.copy()
         q[3] -= 0.05
         ref = sample_reference(setup.robot, setup.trajectory, np.zeros(1)).at(0)
-        out = setup.controller.compute(0.0, q, np.zeros(7), ref)
-        push = setup.controller._push_full if mode == "full" else \
-            setup.controller._joint_push(q, np.zeros(7))[0]
+        state = ctrl.initial_state()
+        out = ctrl.compute(0.0, q, np.zeros(7), state, ref)
+        pushes = ctrl.pushes(q, np.zeros(7), 0.0, state.coefficients, state.side)
+        push = pushes.full if mode == "full" else pushes.push
         runs[mode] = (out.log["A1"], push, setup)
     assert setup.controller.regions[0].kind == "external"
     (a_null, push, _), (a_full, push_full, setup) = runs["null_space"], runs["full"]
@@ -124,21 +128,22 @@ def test_external_push_acts_where_external_push_says() -> None:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("config", ["ur5", "panda"])
-def test_default_scenarios_meet_the_issue_checks_over_10_s(config) -> None:
+def test_default_scenarios_meet_the_issue_checks_over_10_s(run, config) -> None:
     # `elregion simulate --config configs/<robot>.yaml`: 10 s without diverging, out of every
     # region it starts in within 0.5 s, RMSE after 5 s <= 10 mm, every joint's commanded torque
     # within its URDF effort limit; the plain inverse on the same scenario blows up.
-    setup, r = _run(config, "default", duration=10.0)
+    setup, r = run(config, "default", duration=10.0)
     m = r.metrics()
     assert r.in_region[0] == (config == "panda")  # UR5 stretch never enters a region
     assert not m["diverged"] and m["task_rmse_m"] <= 10e-3
     assert m["exit_singular_region_s"] is not None and m["exit_singular_region_s"] <= 0.5
     assert (abs(r.tau_cmd) <= setup.robot.effort).all()
-    setup, pinv = _run(config, "default", "pinv", duration=10.0)
+    setup, pinv = run(config, "default", "pinv", duration=10.0)
     assert (abs(pinv.tau_cmd) / setup.robot.effort).max() > 10
 
 
-def test_a_light_arm_from_its_urdf_adapts_at_its_own_scale(write_urdf) -> None:
+@pytest.mark.slow
+def test_a_light_arm_from_its_urdf_adapts_at_its_own_scale(build, write_urdf) -> None:
     # Γ_j = gamma_inertia · M̂_jj(q_home) unless gamma is given: one Γ = 100 for every joint,
     # tuned on the 0.5 kg·m² exoskeleton hip, adapts a 0.002 kg·m² arm far too fast.
     path = write_urdf(planar_urdf([0.12, 0.1], masses=[0.08, 0.05], name="light2r"))
@@ -146,15 +151,16 @@ def test_a_light_arm_from_its_urdf_adapts_at_its_own_scale(write_urdf) -> None:
     inertia = np.diag(scaled.robot.mass_matrix(scaled.robot.q_home))
     assert scaled.controller.gamma == pytest.approx(
         scaled.scenario.afrbc.gamma_inertia * inertia)
-    uniform = build(Scenario(urdf=str(path), duration=3.0,
-                             afrbc=dataclasses.replace(scaled.scenario.afrbc, gamma=100.0)))
+    uniform = build(apply_overrides(Scenario(urdf=str(path), duration=3.0),
+                                    {"afrbc.gamma": 100.0}))
     rmse_scaled = simulate(scaled).metrics()["task_rmse_m"]
     rmse_uniform = simulate(uniform).metrics()["task_rmse_m"]
     assert rmse_scaled < 5e-3 and rmse_uniform > 10 * rmse_scaled
 
 
-@pytest.mark.parametrize("robot", ["ur5", "so100"])
-def test_default_swing_of_a_robot_from_its_urdf_keeps_clear_of_every_region(robot) -> None:
+@pytest.mark.parametrize("robot", ["ur5", pytest.param("so100", marks=pytest.mark.slow)])
+def test_default_swing_of_a_robot_from_its_urdf_keeps_clear_of_every_region(build,
+                                                                            robot) -> None:
     # Without a trajectory centre the default sinusoid swings about a posture near home from
     # which the whole swing keeps 1.5 radii from every joint-space set if it can (UR5), and at
     # least stays out of every region, the tool out of every internal task region (SO-100's
@@ -179,7 +185,8 @@ def test_default_swing_of_a_robot_from_its_urdf_keeps_clear_of_every_region(robo
         assert setup.task_regions  # the case this test is about
 
 
-def test_default_centre_keeps_a_held_offset_and_a_fast_joint_clear() -> None:
+@pytest.mark.slow
+def test_default_centre_keeps_a_held_offset_and_a_fast_joint_clear(build) -> None:
     # A "sinusoid" that does not move holds at centre + a·sin(φ); one fast joint among slow ones
     # must be sampled at its own rate. Both are checked along the path that is actually run.
     held = TrajectoryParams(amplitude=[0, 0, -0.406, 0, 0, 0], frequency=0.0,

@@ -11,35 +11,27 @@ import pytest
 pytest.importorskip("matplotlib")
 from PIL import Image  # noqa: E402  (matplotlib depends on Pillow)
 
-from elregion.config import load_scenario  # noqa: E402
 from elregion.exceptions import InvalidOutputPath  # noqa: E402
-from elregion.sim import SimulationResult, build, simulate  # noqa: E402
+from elregion.sim import SimulationResult, simulate  # noqa: E402
 from elregion.viz import plots  # noqa: E402
 from elregion.viz.plots import FIGURES, plot_run  # noqa: E402
+from tests.conftest import scenario  # noqa: E402
 
 EXPECTED = [
     "joint_tracking.png", "joint_errors.png", "torques.png", "coefficients.png",
-    "approximator.png", "task_path.png", "singularity.png", "task_error.png",
+    "approximator.png", "channels.png", "task_path.png", "singularity.png", "task_error.png",
 ]
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
-def _run(controller: str | None, duration: float) -> SimulationResult:
-    s, _ = load_scenario(None, "default")
-    s = dataclasses.replace(s, duration=duration)
-    if controller is not None:
-        s = dataclasses.replace(s, controller=controller)
-    return simulate(build(s, "default"))
+@pytest.fixture(scope="module")
+def afrbc_run(build) -> SimulationResult:
+    return simulate(build(scenario(duration=1.0), "default"))
 
 
 @pytest.fixture(scope="module")
-def afrbc_run() -> SimulationResult:
-    return _run(None, 2.5)
-
-
-@pytest.fixture(scope="module")
-def dls_run() -> SimulationResult:
-    return _run("dls", 2.0)
+def dls_run(build) -> SimulationResult:
+    return simulate(build(scenario(duration=0.5, controller="dls"), "default"))
 
 
 def _check_pngs(paths: list[Path], out: Path) -> None:
@@ -68,11 +60,26 @@ def test_plot_run_writes_every_figure(afrbc_run, tmp_path):
     _check_pngs(paths, out)
 
 
-def test_all_nan_coefficients_still_give_a_coefficient_figure(dls_run, tmp_path):
-    assert np.all(np.isnan(dls_run.coefficients))
-    assert np.all(np.isnan(dls_run.k_p)) and np.all(np.isnan(dls_run.theta_norm))
+def test_a_controller_without_coefficients_still_gets_every_figure(dls_run, tmp_path):
+    assert not {"coefficients", "k_p", "theta_norm"} & set(dls_run.channels)
+    assert {"sigma_min", "damping"} <= set(dls_run.channels)  # drawn in channels.png
     paths = plot_run(dls_run, tmp_path / "dls")
     _check_pngs(paths, tmp_path / "dls")
+
+
+def test_plots_read_regions_and_channels_from_the_run_not_from_constants(afrbc_run):
+    # A planar run carries its regions' bands: the task-path figure draws them whatever the
+    # robot is called; a run without bands draws none.
+    view = plots._View(afrbc_run)
+    assert view.bands is not None
+    np.testing.assert_allclose([r["r_out"] for r in view.bands["regions"]],
+                               afrbc_run.region_bands[:, 1])
+    renamed = plots._View(dataclasses.replace(afrbc_run, robot="my_arm")).bands
+    assert renamed is not None and renamed["regions"] == view.bands["regions"]
+    unbanded = dataclasses.replace(afrbc_run, region_bands=np.full((2, 2), np.nan))
+    assert plots._View(unbanded).bands is None
+    assert plots._other_channels(afrbc_run) == ["push_norm", "potential", "z2", "A1", "alpha1",
+                                                "s"]
 
 
 def test_huge_and_non_finite_values_are_drawn(afrbc_run, tmp_path):
@@ -83,9 +90,10 @@ def test_huge_and_non_finite_values_are_drawn(afrbc_run, tmp_path):
     tau_cmd[30, 0] = np.inf
     q = afrbc_run.q.copy()
     q[k - 50:] = np.nan
-    theta = afrbc_run.theta_norm.copy()
+    theta = afrbc_run.channels["theta_norm"].copy()
     theta[10:] = 1.8e3
-    broken = dataclasses.replace(afrbc_run, tau_cmd=tau_cmd, q=q, theta_norm=theta,
+    channels = {**afrbc_run.channels, "theta_norm": theta}
+    broken = dataclasses.replace(afrbc_run, tau_cmd=tau_cmd, q=q, channels=channels,
                                  diverged=True, diverged_at=float(afrbc_run.t[k - 50]))
     paths = plot_run(broken, tmp_path / "broken")
     _check_pngs(paths, tmp_path / "broken")

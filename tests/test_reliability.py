@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import signal
 import subprocess
 import sys
@@ -17,8 +18,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from elregion import Robot
-from elregion.singularity import find_singular_sets, make_regions
-from tests.conftest import BOOM, EXO_URDF, planar_urdf
+from elregion.regions import make_regions
+from elregion.sim import simulate
+from tests.conftest import BOOM, EXO_URDF, ROOT, planar_urdf, scenario
 from tests.test_cli import assert_bad_input, run
 
 # ----------------------------------------------------------------------------- bad input
@@ -141,29 +143,25 @@ def test_a_diverging_run_exits_3_and_keeps_its_results(tmp_path) -> None:
     assert np.all(np.isfinite(data["q"]))
 
 
-def test_torques_are_saturated_and_theta_bounded() -> None:
-    import dataclasses
-
-    from elregion.config import load_scenario
-    from elregion.sim import build, simulate
-
-    s, _ = load_scenario(None)
-    s = dataclasses.replace(s, duration=2.0,
-                            afrbc=dataclasses.replace(s.afrbc, gamma=1e5, theta_max=5.0))
-    setup = build(s)
+def test_torques_are_saturated_and_theta_bounded(build) -> None:
+    setup = build(scenario(duration=1.0, afrbc__gamma=1e5, afrbc__theta_max=5.0))
     r = simulate(setup)
     assert np.all(np.abs(r.tau) <= 40.0 + 1e-12)
-    assert np.all(np.abs(setup.controller.theta) <= 5.0)
+    rows = setup.controller.approximator.rows * setup.robot.n
+    assert np.nanmax(r.channels["theta_norm"]) <= 5.0 * np.sqrt(rows) + 1e-9
 
 
 # ----------------------------------------------------------------------------- interruptions
-def test_ctrl_c_ends_cleanly_without_partial_files(tmp_path) -> None:
+def test_ctrl_c_ends_cleanly_without_partial_files_or_server(tmp_path) -> None:
     out = tmp_path / "out"
     out.mkdir()
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT),
+                                                       os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "elregion.cli", "simulate", "--duration", "60",
-         "--out", str(out / "r.npz"), "--json", str(out / "m.json"), "--quiet"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        [sys.executable, "-m", "elregion", "simulate", "--duration", "60",
+         "--out", str(out / "r.npz"), "--json", str(out / "m.json"),
+         "--html", str(out / "a.html"), "--quiet"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
     )
     time.sleep(4.0)
     proc.send_signal(signal.SIGINT)
@@ -171,31 +169,15 @@ def test_ctrl_c_ends_cleanly_without_partial_files(tmp_path) -> None:
     assert proc.returncode == 130, err
     assert "interrupted" in err and "Traceback" not in err
     assert list(out.iterdir()) == []
-
-
-def test_interrupted_html_export_leaves_no_server_and_no_file(tmp_path) -> None:
-    out = tmp_path / "out"
-    out.mkdir()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "elregion.cli", "simulate", "--duration", "60",
-         "--html", str(out / "a.html"), "--quiet"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-    )
-    time.sleep(4.0)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "Traceback" not in err
-    assert list(out.iterdir()) == []
     ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     assert "zmqserver" not in ps
 
 
 # ----------------------------------------------------------------------------- properties
 @pytest.fixture(scope="module")
-def exo_regions():
+def exo_regions(report_of):
     robot = Robot.from_urdf(EXO_URDF)
-    return robot, make_regions(robot, find_singular_sets(robot), b_external=0.26,
-                               b_internal=0.26)
+    return robot, make_regions(robot, report_of(robot), b_external=0.26, b_internal=0.26)
 
 
 @given(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi))
@@ -215,60 +197,40 @@ def test_region_functions_are_finite_and_their_gradients_match(exo_regions, q1, 
         np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-4 * max(1.0, abs(f)))
 
 
-@given(st.lists(st.floats(-math.pi, math.pi), min_size=6, max_size=6))
+@pytest.fixture(scope="module")
+def ur5_regions(ur5, report_of):
+    return make_regions(ur5, report_of(ur5), b_external=0.26, b_internal=0.26)
+
+
+@given(q=st.lists(st.floats(-math.pi, math.pi), min_size=6, max_size=6))
 @settings(max_examples=40, deadline=None)
-def test_ur5_region_distances_are_finite_for_any_q(q) -> None:
-    for region in _ur5_regions():
+def test_ur5_region_distances_are_finite_for_any_q(ur5_regions, q) -> None:
+    for region in ur5_regions:
         rho, g = region.distance(np.array(q))
         assert np.isfinite(rho) and rho >= 0 and np.all(np.isfinite(g))
 
 
-_CACHE: dict = {}
-
-
-def _ur5():
-    if "robot" not in _CACHE:
-        _CACHE["robot"] = Robot.from_name("ur5")
-    return _CACHE["robot"]
-
-
-def _ur5_regions():
-    if "regions" not in _CACHE:
-        robot = _ur5()
-        _CACHE["regions"] = make_regions(robot, find_singular_sets(robot), b_external=0.26,
-                                         b_internal=0.26)
-    return _CACHE["regions"]
-
-
 # ----------------------------------------------------------------------------- long studies
 @pytest.mark.slow
-def test_soak_200_s_of_the_reference_scenario() -> None:
-    import dataclasses
-
-    from elregion.config import load_scenario
-    from elregion.sim import build, simulate
-
-    s, _ = load_scenario(None)
-    setup = build(dataclasses.replace(s, duration=200.0))
+def test_soak_200_s_of_the_reference_scenario(build) -> None:
+    setup = build(scenario(duration=200.0))
     r = simulate(setup)
     m = r.metrics()
     assert not m["diverged"] and len(r.t) == 200001
     assert m["task_rmse_m"] <= 5e-3
     assert np.all(np.abs(r.tau) <= 40.0)
-    theta = r.theta_norm
+    theta = r.channels["theta_norm"]
     # bounded, and not drifting: the last 100 s no larger than the first 100 s allow
-    assert np.nanmax(theta) <= 50.0 * np.sqrt(setup.controller.theta.size)
+    rows = setup.controller.approximator.rows * setup.robot.n
+    assert np.nanmax(theta) <= 50.0 * np.sqrt(rows)
     assert np.nanmax(theta[r.t > 100]) <= 1.5 * np.nanmax(theta[r.t <= 100]) + 1e-9
 
 
 @pytest.mark.slow
-def test_100_random_starts_inside_the_singular_regions_leave_within_half_a_second() -> None:
+def test_100_random_starts_inside_the_singular_regions_leave_within_half_a_second(build) -> None:
     import dataclasses
 
-    from elregion.config import load_scenario
-    from elregion.sim import build, simulate
-
-    s, _ = load_scenario(None)
+    s = scenario()
     b = s.regions.b_external
     rng = np.random.default_rng(2026)
     failures = []

@@ -38,7 +38,7 @@ _TRACE_RADIUS = 0.012  # tube radius, as a fraction of the robot's reach
 _LABEL_CHARS = 72  # a set's description is cut to this length in the legend
 
 
-def region_shapes(setup: Setup, samples: int = 600, seed: int = 0, *,
+def region_shapes(setup: Setup, samples: int = 400, seed: int = 0, *,
                   result: SimulationResult | None = None) -> list:
     """Task-space drawings of the setup's singular regions (see the module docstring).
 
