@@ -20,7 +20,7 @@ from elregion.config import load_scenario
 from elregion.sim import build, simulate
 from elregion.viz import export
 from elregion.viz.export import APPROACH_RHO, export_result_html, region_shapes
-from elregion.viz.meshcat_html import RegionShape, RegionTrace, export_html
+from elregion.viz.meshcat import RegionShape, RegionTrace, export_html
 from tests.conftest import BOOM
 
 ROOT = Path(__file__).resolve().parents[1]

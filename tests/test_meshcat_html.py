@@ -1,4 +1,7 @@
-"""Meshcat HTML export: scene structure, size, server lifecycle, output errors, a real browser."""
+"""Meshcat HTML export: scene structure, size, server lifecycle, output errors, a real browser.
+
+The meshes' reading and simplification are tested in test_meshcat_meshes.py.
+"""
 
 from __future__ import annotations
 
@@ -13,7 +16,6 @@ import signal
 import subprocess
 import sys
 import time
-import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
@@ -23,9 +25,9 @@ import pinocchio as pin
 import pytest
 import umsgpack
 
+import elregion.io
 from elregion import InvalidOutputPath, InvalidParameter, Robot
-from elregion.viz import meshcat_html
-from elregion.viz.meshcat_html import RegionShape, RegionTrace, export_html
+from elregion.viz.meshcat import RegionShape, RegionTrace, export_html, exporter, scene
 
 ROOT = Path(__file__).resolve().parents[1]
 FPS = 30.0
@@ -150,10 +152,10 @@ def test_paths_are_thinned_polylines_actual_solid_desired_dashed(exo_export) -> 
     assert actual["object"]["object"]["type"] == "Line"
     assert desired["object"]["object"]["type"] == "LineSegments"
     pts = positions_of(actual)
-    assert 2 <= len(pts) <= meshcat_html.MAX_PATH_POINTS < len(exo_export["tool"])
+    assert 2 <= len(pts) <= scene.MAX_PATH_POINTS < len(exo_export["tool"])
     np.testing.assert_allclose(pts[[0, -1]], exo_export["tool"][[0, -1]], atol=1e-6)
     dashes = positions_of(desired)
-    assert len(dashes) % 2 == 0 and 2 <= len(dashes) <= meshcat_html.MAX_PATH_POINTS
+    assert len(dashes) % 2 == 0 and 2 <= len(dashes) <= scene.MAX_PATH_POINTS
     # Every dash end lies on the desired path (within the polyline's chord error).
     gap = np.min(np.linalg.norm(dashes[:, None, :] - exo_export["desired"][None, ::5], axis=2), 1)
     assert np.max(gap) < 2e-3
@@ -239,63 +241,6 @@ def test_ur5_meshes_are_embedded_simplified_one_flat_geometry_per_colour(tmp_pat
     assert out.stat().st_size < 2_000_000  # 11 MB with the Collada files embedded whole
 
 
-@pytest.mark.parametrize("name", ["ur5", "panda"])
-def test_collada_reader_matches_the_mesh_pinocchio_loaded(name: str) -> None:
-    robot = Robot.from_name(name)
-    for geom in robot.visual_model().geometryObjects:
-        parts = meshcat_html._dae_mesh_parts(Path(geom.meshPath).read_text())
-        assert parts is not None, geom.name
-        loaded = np.asarray(geom.geometry.vertices())
-        read = np.vstack([p.vertices for p in parts]) * np.asarray(geom.meshScale)
-        np.testing.assert_allclose(read.min(axis=0), loaded.min(axis=0), atol=1e-6)
-        np.testing.assert_allclose(read.max(axis=0), loaded.max(axis=0), atol=1e-6)
-        count = sum(len(p.faces) for p in parts)  # assimp drops a few degenerate triangles
-        assert geom.geometry.num_tris <= count <= 1.001 * geom.geometry.num_tris
-    assert meshcat_html._dae_mesh_parts("not xml <") is None
-
-
-def test_vertex_clustering_keeps_the_shape_to_a_cell() -> None:
-    vertices, faces = meshcat_html._ball(np.zeros(3), 0.1, 96)
-    cell = 0.01
-    v, f = meshcat_html._cluster_vertices(vertices, faces, cell)
-    assert len(f) < 0.5 * len(faces) and len(v) < 0.5 * len(vertices)
-    radius = np.linalg.norm(v, axis=1)
-    assert np.all(radius <= 0.1 + 1e-12) and np.all(radius > 0.1 - cell)
-    assert np.all((f[:, 0] != f[:, 1]) & (f[:, 1] != f[:, 2]) & (f[:, 0] != f[:, 2]))
-    assert len(np.unique(np.sort(f, axis=1), axis=0)) == len(f)  # no triangle twice
-    assert set(np.unique(f)) == set(range(len(v)))  # no unused vertex
-    # Without a cell nothing is merged: every triangle and vertex stays, in its place.
-    v0, f0 = meshcat_html._cluster_vertices(vertices, faces, 0.0)
-    assert len(f0) == len(faces) and len(v0) == len(vertices)
-
-    def corners(v: np.ndarray, f: np.ndarray) -> set[tuple]:
-        return {tuple(sorted(map(tuple, np.round(tri, 12)))) for tri in v[f]}
-
-    assert corners(v0, f0) == corners(vertices, faces)
-
-
-def test_dae_split_keeps_every_primitive_and_material() -> None:
-    from example_robot_data import getModelPath
-
-    folder = Path(getModelPath("ur_description/urdf/ur5_robot.urdf"))
-    text = (folder / "ur_description/meshes/ur5/visual/wrist1.dae").read_text()
-    split = meshcat_html._split_dae_primitives(text)
-    assert split is not None
-
-    def primitives(xml: str) -> list[tuple[str, str]]:
-        root = ET.fromstring(xml)
-        return sorted(
-            (e.get("material", ""), e.get("count", ""))
-            for e in root.iter() if e.tag.rpartition("}")[2] == "triangles"
-        )
-
-    assert primitives(split) == primitives(text)  # same triangles, same materials
-    root = ET.fromstring(split)
-    instances = [e for e in root.iter() if e.tag.rpartition("}")[2] == "instance_geometry"]
-    assert len(instances) == 3  # (2 materials + 1) geometries, each instanced once
-    assert meshcat_html._split_dae_primitives("not xml <") is None
-
-
 # ----------------------------------------------------------------------------- server lifecycle
 @needs_proc
 def test_no_server_process_is_left_after_an_export(exo_export) -> None:
@@ -328,7 +273,7 @@ def test_server_dies_with_a_killed_exporter(tmp_path: Path) -> None:
     code = (
         "import sys, time, numpy as np, meshcat.visualizer as mv\n"
         "from elregion import Robot\n"
-        "from elregion.viz.meshcat_html import export_html\n"
+        "from elregion.viz.meshcat import export_html\n"
         "def hang(self):\n"
         "    print('building', flush=True)\n"
         "    time.sleep(60)\n"
@@ -358,14 +303,14 @@ def test_a_dead_server_is_reported_at_once_not_waited_for(
     exo: Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     before = server_pids()
-    draw = meshcat_html._draw_scene
+    draw = exporter.draw_scene
 
     def draw_then_crash(*args: Any, **kwargs: Any) -> None:
         draw(*args, **kwargs)
         for pid in server_pids() - before:
             os.kill(pid, signal.SIGKILL)
 
-    monkeypatch.setattr(meshcat_html, "_draw_scene", draw_then_crash)
+    monkeypatch.setattr(exporter, "draw_scene", draw_then_crash)
     t, q = exo_run(1.0)
     start = time.monotonic()
     with pytest.raises(RuntimeError, match="server exited"):
@@ -383,17 +328,20 @@ class _NoServer:
 def test_missing_output_folder_raises_before_anything_starts(
     exo: Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    monkeypatch.setattr(meshcat_html, "_MeshcatServer", _NoServer)
+    monkeypatch.setattr(exporter, "MeshcatServer", _NoServer)
     t, q = exo_run(0.5)
-    with pytest.raises(InvalidOutputPath, match="output folder does not exist") as info:
+    # The messages are elregion.io.check_output_path's, the one check of every output.
+    with pytest.raises(InvalidOutputPath, match=r"folder \S*/missing does not exist") as info:
         export_html(exo, t, q, tmp_path / "missing" / "run.html")
     assert "\n" not in str(info.value)
     assert list(tmp_path.iterdir()) == []
     (tmp_path / "a_file").write_text("x")
-    with pytest.raises(InvalidOutputPath, match="not a folder"):
+    with pytest.raises(InvalidOutputPath, match=r"folder \S*/a_file does not exist"):
         export_html(exo, t, q, tmp_path / "a_file" / "run.html")
     with pytest.raises(InvalidOutputPath, match="is a folder"):
         export_html(exo, t, q, tmp_path)
+    with pytest.raises(InvalidOutputPath, match="not a regular file"):
+        export_html(exo, t, q, "/dev/null")
     assert [p.name for p in tmp_path.iterdir()] == ["a_file"]
 
 
@@ -406,7 +354,7 @@ def test_failed_write_keeps_the_old_file_and_leaves_no_partial_one(
     def disk_full(src: object, dst: object) -> None:
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(meshcat_html.os, "replace", disk_full)
+    monkeypatch.setattr(elregion.io.os, "replace", disk_full)  # the rename of atomic_path
     t, q = exo_run(0.5)
     with pytest.raises(InvalidOutputPath, match="No space left"):
         export_html(exo, t, q, out)
@@ -428,7 +376,7 @@ def test_failed_write_keeps_the_old_file_and_leaves_no_partial_one(
 def test_malformed_input_is_rejected_without_a_server(
     exo: Robot, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kwargs: dict, match: str
 ) -> None:
-    monkeypatch.setattr(meshcat_html, "_MeshcatServer", _NoServer)
+    monkeypatch.setattr(exporter, "MeshcatServer", _NoServer)
     args = {"t": np.linspace(0.0, 0.4, 5), "q": np.zeros((5, 2))} | kwargs
     t, q = args.pop("t"), args.pop("q")
     with pytest.raises(InvalidParameter, match=match):

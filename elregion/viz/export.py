@@ -53,7 +53,7 @@ def region_shapes(setup: Setup, samples: int = 600, seed: int = 0, *,
         :class:`~elregion.viz.meshcat_html.RegionShape` bands for a planar robot,
         :class:`~elregion.viz.meshcat_html.RegionTrace` traces for a 3-D one.
     """
-    from elregion.viz.meshcat_html import RegionShape
+    from elregion.viz.meshcat import RegionShape
 
     robot = setup.robot
     rng = np.random.default_rng(seed)
@@ -104,7 +104,7 @@ def _stretches(inside: np.ndarray, gap: int) -> list[tuple[int, int]]:
 
 def _region_traces(setup: Setup, result: SimulationResult | None, reach: float) -> list:
     """:class:`RegionTrace` of each region the run entered or approached (module docstring)."""
-    from elregion.viz.meshcat_html import RegionTrace
+    from elregion.viz.meshcat import RegionTrace
 
     if result is None or result.rho.ndim != 2 or result.rho.shape[1] != len(setup.regions):
         return []
@@ -144,7 +144,7 @@ def export_result_html(setup: Setup, result: SimulationResult, path: str | os.Pa
     A run of one sample (one that diverged at once) is drawn as the robot in that pose with its
     tool position marked.
     """
-    from elregion.viz.meshcat_html import export_html
+    from elregion.viz.meshcat import export_html
 
     def finite(points: np.ndarray) -> np.ndarray | None:
         points = points[np.all(np.isfinite(points), axis=1)]
