@@ -165,6 +165,11 @@ class MeshcatServer:
     def __exit__(self, *exc_info: object) -> None:
         self.stop()
 
+    @property
+    def pid(self) -> int | None:
+        """The child's process id while it is running, else None."""
+        return self._proc.pid if self._alive() and self._proc is not None else None
+
     def _launch(self) -> None:
         """Start the child without waiting: it boots while the caller imports meshcat."""
         spec = importlib.util.find_spec("meshcat")  # locates meshcat without importing it
