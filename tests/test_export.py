@@ -17,7 +17,7 @@ from elregion.cli import main
 from elregion.sim import simulate
 from elregion.viz import export
 from elregion.viz.export import APPROACH_RHO, export_result_html, region_shapes
-from elregion.viz.meshcat_html import RegionShape, RegionTrace, export_html
+from elregion.viz.meshcat import RegionShape, RegionTrace, export_html
 from tests.conftest import BOOM, scenario
 
 ROOT = Path(__file__).resolve().parents[1]

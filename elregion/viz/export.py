@@ -51,10 +51,10 @@ def region_shapes(setup: Setup, samples: int = 400, seed: int = 0, *,
         seed: Seed of that sampling.
 
     Returns:
-        :class:`~elregion.viz.meshcat_html.RegionShape` bands for a planar robot,
-        :class:`~elregion.viz.meshcat_html.RegionTrace` traces for a 3-D one.
+        :class:`~elregion.viz.meshcat.RegionShape` bands for a planar robot,
+        :class:`~elregion.viz.meshcat.RegionTrace` traces for a 3-D one.
     """
-    from elregion.viz.meshcat_html import RegionShape
+    from elregion.viz.meshcat import RegionShape
 
     robot = setup.robot
     rng = np.random.default_rng(seed)
@@ -96,7 +96,7 @@ def _stretches(inside: np.ndarray, gap: int) -> list[tuple[int, int]]:
 
 def _region_traces(setup: Setup, result: SimulationResult | None, reach: float) -> list:
     """:class:`RegionTrace` of each region the run entered or approached (module docstring)."""
-    from elregion.viz.meshcat_html import RegionTrace
+    from elregion.viz.meshcat import RegionTrace
 
     if result is None or result.rho.ndim != 2 or result.rho.shape[1] != len(setup.regions):
         return []
@@ -136,7 +136,7 @@ def export_result_html(setup: Setup, result: SimulationResult, path: str | os.Pa
     A run of one sample (one that diverged at once) is drawn as the robot in that pose with its
     tool position marked.
     """
-    from elregion.viz.meshcat_html import export_html
+    from elregion.viz.meshcat import export_html
 
     def finite(points: np.ndarray) -> np.ndarray | None:
         points = points[np.all(np.isfinite(points), axis=1)]
