@@ -15,6 +15,7 @@ from elregion.exceptions import InvalidOutputPath  # noqa: E402
 from elregion.sim import SimulationResult, simulate  # noqa: E402
 from elregion.viz import plots  # noqa: E402
 from elregion.viz.plots import FIGURES, plot_run  # noqa: E402
+from elregion.viz.plots import view as view_module  # noqa: E402
 from tests.conftest import scenario  # noqa: E402
 
 EXPECTED = [
@@ -70,14 +71,14 @@ def test_a_controller_without_coefficients_still_gets_every_figure(dls_run, tmp_
 def test_plots_read_regions_and_channels_from_the_run_not_from_constants(afrbc_run):
     # A planar run carries its regions' bands: the task-path figure draws them whatever the
     # robot is called; a run without bands draws none.
-    view = plots._View(afrbc_run)
+    view = plots.View(afrbc_run)
     assert view.bands is not None
     np.testing.assert_allclose([r["r_out"] for r in view.bands["regions"]],
                                afrbc_run.region_bands[:, 1])
-    renamed = plots._View(dataclasses.replace(afrbc_run, robot="my_arm")).bands
+    renamed = plots.View(dataclasses.replace(afrbc_run, robot="my_arm")).bands
     assert renamed is not None and renamed["regions"] == view.bands["regions"]
     unbanded = dataclasses.replace(afrbc_run, region_bands=np.full((2, 2), np.nan))
-    assert plots._View(unbanded).bands is None
+    assert plots.View(unbanded).bands is None
     assert plots._other_channels(afrbc_run) == ["push_norm", "potential", "z2", "A1", "alpha1",
                                                 "s"]
 
@@ -133,7 +134,7 @@ def test_envelope_keeps_a_one_sample_spike_and_gaps():
     y = np.zeros(20_001)
     y[12_345] = 1e7
     y[500:520] = np.nan
-    idx = plots._envelope(y, max_points=1000)
+    idx = view_module._envelope(y, max_points=1000)
     assert len(idx) <= 1010
     assert 12_345 in idx
     assert np.all(np.diff(idx) > 0) and idx[0] == 0 and idx[-1] == len(y) - 1

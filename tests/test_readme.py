@@ -36,3 +36,21 @@ def test_setup_commands_are_what_ci_runs() -> None:
     assert lines == ['pip install . && elregion simulate',
                      'pip install ".[test]" && python -m pytest']
     assert "<!-- ci:begin -->" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_add_your_own_controller_runs_as_printed(capsys) -> None:
+    import types
+
+    import elregion.registry as registry
+
+    code = _block("<!-- controller-example -->")
+    assert len(code.strip().splitlines()) <= 30
+    module = types.ModuleType("readme_example")  # dataclasses look their module up
+    sys.modules[module.__name__] = module
+    try:
+        exec(compile(code, "README.md", "exec"), module.__dict__)
+    finally:
+        registry._unregister("joint_pd")
+        sys.modules.pop(module.__name__, None)
+    rmse = float(capsys.readouterr().out.strip())
+    assert rmse < 0.05  # a plain joint PD tracks, if not as well as the region controllers

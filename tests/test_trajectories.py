@@ -1,0 +1,62 @@
+"""Desired trajectories: derivatives, spans, the paper's (51), the task-space reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from elregion.exceptions import InvalidParameter
+from elregion.params import TrajectoryParams
+from elregion.trajectories import JointTrajectory, make_trajectory, sample_reference
+
+
+def test_velocity_and_acceleration_are_the_derivatives() -> None:
+    traj = JointTrajectory(np.array([0.1, -0.2]), np.array([0.3, 0.5]), np.array([0.2, 0.7]),
+                           np.array([0.4, -1.0]))
+    t, h = np.linspace(0.0, 5.0, 11), 1e-5
+    q, dq, ddq = traj(t)
+    np.testing.assert_allclose(dq, (traj(t + h)[0] - traj(t - h)[0]) / (2 * h), atol=1e-8)
+    np.testing.assert_allclose(ddq, (traj(t + h)[1] - traj(t - h)[1]) / (2 * h), atol=1e-6)
+    assert q.shape == (11, 2) and traj(0.5)[0].shape == (2,)
+
+
+def test_span_covers_the_swing_and_a_held_offset() -> None:
+    traj = JointTrajectory(np.zeros(2), np.array([0.3, -0.2]), np.array([0.1, 0.0]),
+                           np.array([0.0, np.pi / 2]))
+    lo, hi = traj.span()
+    np.testing.assert_allclose(lo, [-0.3, -0.2])
+    np.testing.assert_allclose(hi, [0.3, -0.2])  # frequency 0: holds at a·sin(φ)
+    q = traj(np.linspace(0, 10, 1001))[0]
+    assert np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12)
+
+
+def test_paper51_is_eq51(exo) -> None:
+    traj = make_trajectory(exo, TrajectoryParams(kind="paper51"))
+    t = np.array([0.0, 1.3, 4.0])
+    q = traj(t)[0]
+    np.testing.assert_allclose(q[:, 0], 0.5 * np.sin(0.8 * t + 1.5 * np.pi), atol=1e-12)
+    np.testing.assert_allclose(q[:, 1], 0.5 * np.sin(0.8 * t + 1.5 * np.pi) + 0.5, atol=1e-12)
+
+
+def test_hold_and_bad_vectors(exo) -> None:
+    hold = make_trajectory(exo, TrajectoryParams(kind="hold", center=(0.2, 0.4)))
+    np.testing.assert_allclose(hold(np.array([0.0, 3.0]))[0], [[0.2, 0.4], [0.2, 0.4]])
+    with pytest.raises(InvalidParameter, match="trajectory.amplitude"):
+        make_trajectory(exo, TrajectoryParams(amplitude=(0.1, 0.2, 0.3)))
+    with pytest.raises(InvalidParameter, match="finite"):
+        JointTrajectory(np.zeros(2), np.array([np.nan, 0.0]), np.zeros(2), np.zeros(2))
+
+
+def test_task_reference_is_the_image_of_the_joint_reference(exo) -> None:
+    traj = make_trajectory(exo, TrajectoryParams(kind="paper51"))
+    t, h = np.array([0.3, 2.0]), 1e-6
+    ref = sample_reference(exo, traj, t)
+    for k in range(len(t)):
+        np.testing.assert_allclose(ref.x_d[k], exo.task_coordinates(ref.q_d[k]), atol=1e-12)
+        np.testing.assert_allclose(ref.dx_d[k], exo.jacobian(ref.q_d[k]) @ ref.dq_d[k],
+                                   atol=1e-12)
+    up, down = sample_reference(exo, traj, t + h), sample_reference(exo, traj, t - h)
+    np.testing.assert_allclose(ref.dx_d, (up.x_d - down.x_d) / (2 * h), atol=1e-7)
+    np.testing.assert_allclose(ref.ddx_d, (up.dx_d - down.dx_d) / (2 * h), atol=1e-5)
+    one = ref.at(1)
+    assert one.t == 2.0 and one.q_d.shape == (2,) and len(ref) == 2
