@@ -113,6 +113,9 @@ class _Inputs:
     torque_limit: np.ndarray
 
 
+MAX_LOG_BYTES = 2 * 1024**3  # what the arrays of one run may take
+
+
 def check_inputs(robot: Robot, scenario: Scenario) -> _Inputs:
     """Check everything about ``scenario`` that depends on the robot, before any search.
 
@@ -124,7 +127,17 @@ def check_inputs(robot: Robot, scenario: Scenario) -> _Inputs:
         InvalidParameter: A value that does not fit the robot (the message names it).
     """
     robot.require_task_rank()
-    n = robot.n
+    n, m = robot.n, robot.task.dim
+    samples = int(round(scenario.duration / scenario.dt)) + 1
+    log_bytes = samples * (13 * n + 2 * m + 24) * 8  # states, torques, references, channels
+    if log_bytes > MAX_LOG_BYTES:
+        raise InvalidParameter("duration", scenario.duration,
+                               f"a run whose arrays fit in {MAX_LOG_BYTES / 1024**3:g} GiB: "
+                               f"{samples} samples of a {n}-joint robot need about "
+                               f"{log_bytes / 1024**3:.3g} GiB")
+    spec = controller_spec(scenario.controller)
+    if spec.param_section is not None:
+        spec.check_params(scenario.section(spec.param_section), robot)
     for name, section in [*(("", scenario),),
                           *((k, getattr(scenario, k)) for k in _sections())]:
         cls = type(section)

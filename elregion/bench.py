@@ -34,6 +34,7 @@ import pinocchio as pin
 
 from elregion.assembly import build
 from elregion.config import load_scenario
+from elregion.parsing import number, whole_number
 from elregion.resources import bundled_configs
 from elregion.sim import simulate
 from elregion.trajectories import sample_reference
@@ -196,9 +197,11 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="cases to run (default: exo2dof,ur5,panda)")
     p.add_argument("--controllers", default=",".join(CONTROLLERS), metavar="a,b",
                    help="controllers to time (default: afrbc,region,dls)")
-    p.add_argument("--steps", type=int, default=3000, help="timed control steps per case")
-    p.add_argument("--duration", type=float, default=20.0,
-                   help="length of the closed-loop run for the realtime factor [s]")
+    p.add_argument("--steps", type=whole_number(10, 1_000_000), default=3000,
+                   help="timed control steps per case (default 3000)")
+    p.add_argument("--duration", type=number(minimum=0.001, maximum=3600.0), default=20.0,
+                   help="length of the closed-loop run for the realtime factor [s] "
+                        "(default 20)")
     p.set_defaults(func=cmd_bench)
     return p
 

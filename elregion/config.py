@@ -28,9 +28,10 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from elregion.exceptions import ConfigError
+from elregion.exceptions import ConfigError, short
 from elregion.params import (  # the parameter classes are re-exported for convenience
     INF,
+    MAX_SAMPLES,
     AFRBCParams,
     DLSParams,
     PlantParams,
@@ -61,6 +62,7 @@ __all__ = [
     "leaf_fields",
     "load_config",
     "load_scenario",
+    "resolve_config",
     "scenario_from_dict",
     "scenario_to_dict",
     "unknown_parameter",
@@ -117,7 +119,7 @@ class Scenario:
 
         classes = param_sections()
         if name not in classes:
-            raise ConfigError(f"unknown parameter section {name!r}; sections are: "
+            raise ConfigError(f"unknown parameter section {short(name)}; sections are: "
                               f"{', '.join([*_NESTED, *classes])}")
         return classes[name]()
 
@@ -128,7 +130,7 @@ class Scenario:
         try:
             return self.section(name)
         except ConfigError:
-            raise AttributeError(f"'Scenario' object has no attribute {name!r}") from None
+            raise AttributeError(f"'Scenario' object has no attribute {short(name)}") from None
 
 
 _NESTED: dict[str, type] = {
@@ -181,24 +183,24 @@ def _check_number(value: Any, where: str, meta: dict, integer: bool = False) -> 
         value = INF
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         kind = "a whole number" if integer else "a number"
-        raise ConfigError(f"{where}: expected {kind}, got {value!r}")
-    if integer and not isinstance(value, int):
-        if not float(value).is_integer():
-            raise ConfigError(f"{where}: expected a whole number, got {value!r}")
-        value = int(value)
+        raise ConfigError(f"{where}: expected {kind}, got {short(value)}")
     if isinstance(value, float) and math.isnan(value):
         raise ConfigError(f"{where}: NaN is not a valid value")
+    if isinstance(value, float) and math.isinf(value) and not meta.get("inf"):
+        raise ConfigError(f"{where}: expected a finite number, got {short(value)}")
+    if integer and not isinstance(value, int):
+        if not float(value).is_integer():
+            raise ConfigError(f"{where}: expected a whole number, got {short(value)}")
+        value = int(value)
     lo, hi = meta.get("lo"), meta.get("hi")
     if lo is not None and (value < lo or (meta.get("lo_open") and value == lo)):
         op = ">" if meta.get("lo_open") else ">="
-        raise ConfigError(f"{where}: {value!r} is out of range; expected {op} {lo} "
+        raise ConfigError(f"{where}: {short(value)} is out of range; expected {op} {lo} "
                           f"({meta['doc']})")
     if hi is not None and value > hi:
-        raise ConfigError(f"{where}: {value!r} is out of range; expected <= {hi}")
+        raise ConfigError(f"{where}: {short(value)} is out of range; expected <= {hi}")
     if meta.get("even") and int(value) % 2:
-        raise ConfigError(f"{where}: {value!r} must be even ({meta['doc']})")
-    if not integer and value in (INF, -INF) and lo is None:
-        raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+        raise ConfigError(f"{where}: {short(value)} must be even ({meta['doc']})")
     return value
 
 
@@ -215,24 +217,24 @@ def _check_value(value: Any, where: str, meta: dict) -> Any:
         return int(_check_number(value, where, meta, integer=True))
     if kind == "bool":
         if not isinstance(value, bool):
-            raise ConfigError(f"{where}: expected true or false, got {value!r}")
+            raise ConfigError(f"{where}: expected true or false, got {short(value)}")
         return value
     if kind == "str":
         if not isinstance(value, str):
-            raise ConfigError(f"{where}: expected a string, got {value!r}")
+            raise ConfigError(f"{where}: expected a string, got {short(value)}")
         choices = meta.get("choices")
         if choices and value not in choices:
-            raise ConfigError(f"{where}: {value!r} is not valid; expected one of "
+            raise ConfigError(f"{where}: {short(value)} is not valid; expected one of "
                               f"{', '.join(choices)}")
         return value
     if kind == "names":
         if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-            raise ConfigError(f"{where}: expected a list of names, got {value!r}")
+            raise ConfigError(f"{where}: expected a list of names, got {short(value)}")
         return tuple(value)
     if kind in ("vector", "pair"):
         items = value if isinstance(value, (list, tuple)) else [value]
         if kind == "pair" and (not isinstance(value, (list, tuple)) or len(value) != 2):
-            raise ConfigError(f"{where}: expected [lo, hi], got {value!r}")
+            raise ConfigError(f"{where}: expected [lo, hi], got {short(value)}")
         if not items:
             raise ConfigError(f"{where}: expected one or more numbers, got an empty list")
         out = tuple(float(_check_number(v, f"{where}[{i}]", meta)) for i, v in enumerate(items))
@@ -246,7 +248,7 @@ def _check_value(value: Any, where: str, meta: dict) -> Any:
 
 def _build(cls: type, data: Any, where: str) -> Any:
     if not isinstance(data, dict):
-        raise ConfigError(f"{where}: expected a mapping of keys, got {data!r}")
+        raise ConfigError(f"{where}: expected a mapping of keys, got {short(data)}")
     valid = {f.name: f for f in fields(cls) if f.name != "sections"}
     sections = _sections() if cls is Scenario else {}
     kwargs: dict[str, Any] = {}
@@ -265,7 +267,7 @@ def _build(cls: type, data: Any, where: str) -> Any:
             names = [*valid, *sections]
             close = difflib.get_close_matches(str(key), names, n=1)
             hint = f" (did you mean {close[0]!r}?)" if close else ""
-            raise ConfigError(f"{where or 'scenario'}: unknown key {key!r}{hint}; valid keys: "
+            raise ConfigError(f"{where or 'scenario'}: unknown key {short(key)}{hint}; valid keys: "
                               f"{', '.join(names)}")
     if cls is Scenario:
         kwargs["sections"] = own
@@ -291,9 +293,13 @@ def scenario_from_dict(data: dict, where: str = "") -> Scenario:
     if scenario.controller not in names:
         close = difflib.get_close_matches(scenario.controller, names, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise ConfigError(f"{where + '.' if where else ''}controller: {scenario.controller!r} "
+        raise ConfigError(f"{where + '.' if where else ''}controller: {short(scenario.controller)} "
                           f"is not a registered controller{hint}; expected one of "
                           f"{', '.join(names)}")
+    samples = scenario.duration / scenario.dt
+    if samples > MAX_SAMPLES:
+        raise ConfigError(f"{where + ': ' if where else ''}duration / dt = {samples:.3g} control "
+                          f"samples; the limit is {MAX_SAMPLES:g} (shorten the run or raise dt)")
     if scenario.dt >= scenario.duration:
         raise ConfigError(f"{where + '.' if where else ''}dt: {scenario.dt} must be smaller "
                           f"than duration {scenario.duration} [s]")
@@ -302,29 +308,42 @@ def scenario_from_dict(data: dict, where: str = "") -> Scenario:
     return scenario
 
 
-def load_config(path: str | os.PathLike[str]) -> dict:
-    """Read a YAML configuration file; return its raw mapping (with ``presets``)."""
-    import yaml
+def resolve_config(path: str | os.PathLike[str]) -> Path:
+    """The file a ``--config`` names: a path, or a bundled config by name (``ur5``).
 
+    ``configs/ur5.yaml`` also finds the bundled file from outside the repository, where the
+    installed package carries its own copy.
+
+    Raises:
+        ConfigError: Neither a file nor a bundled config (the message lists those).
+    """
     p = Path(path)
-    if not p.is_file():
-        hint = ", ".join(str(v) for v in bundled_configs().values())
-        raise ConfigError(f"config file not found: {p} (bundled configs: {hint})")
-    try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError) as e:
-        raise ConfigError(f"cannot read config file {p}: {e}") from e
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ConfigError(f"malformed YAML in {p}{at}: {getattr(e, 'problem', e)}") from e
+    if p.is_file():
+        return p
+    bundled = bundled_configs()
+    if str(path) in bundled:
+        return bundled[str(path)]
+    if p.suffix in (".yaml", ".yml") and p.stem in bundled and p.parent.name in ("", "configs"):
+        return bundled[p.stem]
+    if p.exists():
+        raise ConfigError(f"config {p} is not a file")
+    raise ConfigError(f"config file not found: {p} (bundled configs, by name: "
+                      f"{', '.join(bundled)})")
+
+
+def load_config(path: str | os.PathLike[str]) -> dict:
+    """Read a YAML configuration file (a path or a bundled name); its raw mapping."""
+    from elregion.yaml_reader import read_yaml
+
+    p = resolve_config(path)
+    data = read_yaml(p)
     if data is None:
         data = {}
     if not isinstance(data, dict):
         raise ConfigError(f"config file {p}: expected a mapping of keys at the top level")
-    if data.get("urdf"):
-        data["urdf"] = str((p.parent / data["urdf"]).resolve()) if not os.path.isabs(
-            data["urdf"]) else data["urdf"]
+    urdf = data.get("urdf")
+    if isinstance(urdf, str) and urdf and not os.path.isabs(urdf):
+        data["urdf"] = str((p.parent / urdf).resolve())
     return data
 
 
@@ -346,7 +365,7 @@ def load_scenario(path: str | os.PathLike[str] | None, preset: str | None = None
     if preset is None:
         preset = "default" if "default" in presets else None
     if preset is not None and preset not in presets:
-        raise ConfigError(f"{path}: unknown preset {preset!r}; presets are: "
+        raise ConfigError(f"{path}: unknown preset {short(preset)}; presets are: "
                           f"{', '.join(presets) or '(none)'}")
     data = raw
     if preset:
@@ -358,12 +377,15 @@ def load_scenario(path: str | os.PathLike[str] | None, preset: str | None = None
                 raise ConfigError(f"{path}: presets extend each other in a loop: {chain}")
             if name not in presets:
                 raise ConfigError(f"{path}: preset {chain[-1]!r} extends unknown preset "
-                                  f"{name!r}; presets are: {', '.join(presets)}")
+                                  f"{short(name)}; presets are: {', '.join(presets)}")
             body = presets[name] or {}
             if not isinstance(body, dict):
-                raise ConfigError(f"{path}: preset {name!r} must be a mapping of overrides")
+                raise ConfigError(f"{path}: preset {short(name)} must be a mapping of overrides")
             chain.append(name)
             name = body.get("extends")
+            if name is not None and not isinstance(name, str):
+                raise ConfigError(f"{path}: preset {short(chain[-1])}: extends must be the name "
+                                  f"of another preset, got {short(name)}")
         for name in reversed(chain):
             body = {k: v for k, v in (presets[name] or {}).items() if k != "extends"}
             data = _deep_merge(data, body)
@@ -398,7 +420,7 @@ def unknown_parameter(key: str) -> str:
     leaves = leaf_fields()
     close = difflib.get_close_matches(key, [*ALIASES, *leaves], n=3, cutoff=0.6)
     hint = f"did you mean {' or '.join(close)}? " if close else ""
-    return (f"unknown parameter {key!r}; {hint}use a dotted key such as afrbc.gamma, "
+    return (f"unknown parameter {short(key)}; {hint}use a dotted key such as afrbc.gamma, "
             f"plant.noise_q or duration, or an alias ({', '.join(ALIASES)})")
 
 

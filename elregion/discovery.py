@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from elregion.exceptions import InvalidParameter
+from elregion.params import MAX_DISCOVERY_SAMPLES
 from elregion.robot import Robot
 from elregion.singularity import (
     SingularityMeasure,
@@ -139,7 +140,8 @@ def find_singular_sets(
     Args:
         robot: The robot and its task.
         measure: Singularity measure kind (see :class:`SingularityMeasure`).
-        samples: Number of random start configurations (default 48 per joint, at least 64).
+        samples: Number of random start configurations (default 48 per joint, at least 64;
+            at most :data:`~elregion.params.MAX_DISCOVERY_SAMPLES`).
         seed: Seed of the start configurations.
         margin: How far beyond a joint's limits [rad or m] a set is still reported.
         task_region_spread: An internal set gets a task-space region only if its image lies within
@@ -151,9 +153,12 @@ def find_singular_sets(
     robot.require_task_rank()
     meas = SingularityMeasure(robot, measure)
     n = robot.n
-    samples = samples or max(64, 48 * n)
-    if samples < 1:
-        raise InvalidParameter("samples", samples, "a positive number of start configurations")
+    if samples is None:
+        samples = max(64, 48 * n)
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not (
+            1 <= samples <= MAX_DISCOVERY_SAMPLES):
+        raise InvalidParameter("samples", samples, f"a number of start configurations in "
+                               f"[1, {MAX_DISCOVERY_SAMPLES}] (None: 48 per joint)")
     rng = np.random.default_rng(seed)
     starts = rng.uniform(robot.sample_lower, robot.sample_upper, size=(samples, n))
     typical = float(np.median([meas.value(q) for q in starts[: min(32, samples)]]))

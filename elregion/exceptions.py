@@ -7,6 +7,7 @@ what is wrong and what would be valid; the CLI prints them as they are and exits
 
 from __future__ import annotations
 
+import reprlib
 from collections.abc import Iterable, Sequence
 
 __all__ = [
@@ -23,6 +24,26 @@ __all__ = [
     "UnknownRobot",
     "URDFNotFound",
 ]
+
+
+_REPR = reprlib.Repr()
+_REPR.maxstring = 80
+_REPR.maxother = 80
+_REPR.maxlist = _REPR.maxtuple = _REPR.maxdict = _REPR.maxset = 8
+_REPR.maxlevel = 3
+
+
+def short(value: object, limit: int = 160) -> str:
+    """``repr(value)`` cut to a few hundred characters, for one-line error messages.
+
+    A message quotes what the user gave; a 5 MB value must not become a 5 MB line.
+    """
+    try:
+        text = _REPR.repr(value)
+    except Exception:  # a value whose repr fails is still reported  # noqa: BLE001
+        text = f"<{type(value).__name__}>"
+    text = " ".join(text.split())
+    return text if len(text) <= limit else text[: limit - 1] + "…"
 
 
 def _listing(names: Iterable[str], limit: int = 40) -> str:
@@ -49,7 +70,7 @@ class InvalidParameter(ElregionError, ValueError):
         self.name = name
         self.value = value
         self.expected = expected
-        super().__init__(f"invalid {name}={value!r}: expected {expected}")
+        super().__init__(f"invalid {name}={short(value)}: expected {expected}")
 
 
 class InvalidMeasurement(InvalidParameter):
@@ -98,7 +119,7 @@ class FrameNotFound(ElregionError, LookupError):
     def __init__(self, frame: str, frames: Sequence[str]) -> None:
         self.frame = frame
         self.frames = list(frames)
-        super().__init__(f"unknown frame {frame!r}; frames are: {_listing(self.frames)}")
+        super().__init__(f"unknown frame {short(frame)}; frames are: {_listing(self.frames)}")
 
     def __str__(self) -> str:  # LookupError would quote the message otherwise
         return str(self.args[0])
@@ -115,7 +136,8 @@ class UnknownRobot(ElregionError, LookupError):
     def __init__(self, name: str, names: Sequence[str]) -> None:
         self.name = name
         self.names = list(names)
-        super().__init__(f"unknown robot {name!r}; known robots are: {_listing(self.names, 80)}")
+        super().__init__(f"unknown robot {short(name)}; known robots are: "
+                         f"{_listing(self.names, 80)}")
 
     def __str__(self) -> str:
         return str(self.args[0])

@@ -26,7 +26,8 @@ from typing import Any
 
 from elregion.exceptions import InvalidOutputPath
 
-__all__ = ["atomic_path", "check_distinct_outputs", "check_output_path", "write_json"]
+__all__ = ["OutputSet", "atomic_path", "check_distinct_outputs", "check_output_path",
+           "write_json"]
 
 
 def check_output_path(path: str | os.PathLike[str] | None, *, what: str = "output",
@@ -126,14 +127,9 @@ def atomic_path(path: str | os.PathLike[str], suffix: str | None = None) -> Iter
         yield tmp
         # mkstemp makes the file private (0600): an existing file keeps its own bits, a new
         # one gets the usual permissions of a new file.
-        try:
-            mode = dest.stat().st_mode & 0o7777
-        except FileNotFoundError:
-            umask = os.umask(0)
-            os.umask(umask)
-            mode = 0o666 & ~umask
-        os.chmod(tmp, mode)
-        os.replace(tmp, dest)
+        umask = os.umask(0)
+        os.umask(umask)
+        _replace(tmp, dest, umask)
     except BaseException:
         with contextlib.suppress(OSError):
             tmp.unlink()
@@ -161,3 +157,85 @@ def _json_default(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     raise TypeError(f"cannot write {type(obj).__name__} as JSON")
+
+
+class OutputSet:
+    """The files of one command, written aside and put in place together at the end.
+
+    The rule of the command line: a command that fails or is interrupted leaves none of its
+    outputs, and an existing file it would replace is left as it was. Each output is written
+    to a temporary name next to its destination (:meth:`file`) or into a temporary folder
+    (:meth:`folder`); :meth:`commit` renames them all into place, :meth:`discard` removes
+    them. As a context manager it discards on any exception; commit is explicit.
+    """
+
+    def __init__(self) -> None:
+        self._files: list[tuple[Path, Path]] = []
+        self._folders: list[tuple[Path, Path]] = []
+        self.written: list[Path] = []
+
+    def file(self, dest: str | os.PathLike[str], what: str = "output") -> Path:
+        """A temporary path to write ``dest``'s content to (checked like any output)."""
+        target = check_output_path(dest, what=what, stdout=False)
+        assert target is not None  # stdout=False: "-" was refused
+        fd, name = tempfile.mkstemp(prefix=f".{target.name[:80]}.", suffix=".part" +
+                                    target.suffix, dir=target.parent if str(target.parent)
+                                    else ".")
+        os.close(fd)
+        tmp = Path(name)
+        self._files.append((tmp, target))
+        return tmp
+
+    def folder(self, dest: str | os.PathLike[str], what: str = "output") -> Path:
+        """A temporary folder whose files go into ``dest`` (created if missing) on commit."""
+        target = check_output_path(dest, what=what, directory=True, stdout=False)
+        assert target is not None
+        parent = target if target.is_dir() else target.parent
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name[:80]}.", suffix=".part",
+                                    dir=parent if str(parent) else "."))
+        self._folders.append((tmp, target))
+        return tmp
+
+    def commit(self) -> list[Path]:
+        """Rename every staged output into place; returns the written paths."""
+        umask = os.umask(0)
+        os.umask(umask)
+        for tmp, dest in self._files:
+            _replace(tmp, dest, umask)
+            self.written.append(dest)
+        for tmp, dest in self._folders:
+            dest.mkdir(exist_ok=True)
+            for item in sorted(tmp.iterdir()):
+                _replace(item, dest / item.name, umask)
+                self.written.append(dest / item.name)
+            tmp.rmdir()
+        self._files, self._folders = [], []
+        return self.written
+
+    def discard(self) -> None:
+        """Remove every staged output; the destinations are left as they were."""
+        import shutil
+
+        for tmp, _ in self._files:
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+        for tmp, _ in self._folders:
+            shutil.rmtree(tmp, ignore_errors=True)
+        self._files, self._folders = [], []
+
+    def __enter__(self) -> OutputSet:
+        return self
+
+    def __exit__(self, kind: type | None, *exc: object) -> None:
+        if kind is not None:
+            self.discard()
+
+
+def _replace(tmp: Path, dest: Path, umask: int) -> None:
+    """Rename ``tmp`` onto ``dest``, keeping an existing file's permission bits."""
+    try:
+        mode = dest.stat().st_mode & 0o7777
+    except FileNotFoundError:
+        mode = 0o666 & ~umask
+    os.chmod(tmp, mode)
+    os.replace(tmp, dest)

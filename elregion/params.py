@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 __all__ = [
+    "MAX_DISCOVERY_SAMPLES",
+    "MAX_SAMPLES",
     "AFRBCParams",
     "DLSParams",
     "PlantParams",
@@ -31,11 +33,13 @@ __all__ = [
 ]
 
 INF = math.inf
+MAX_DISCOVERY_SAMPLES = 20_000  # random starts of the singular-set search (~0.1 s each)
+MAX_SAMPLES = 10_000_000  # control samples of one run (2.8 h at 1 kHz)
 
 
 def param(default: Any, kind: str, doc: str, *, lo: float | None = None, lo_open: bool = False,
           hi: float | None = None, choices: tuple | None = None, even: bool = False,
-          nullable: bool = False) -> Any:
+          nullable: bool = False, inf: bool = False) -> Any:
     """A dataclass field with its checks.
 
     Args:
@@ -49,9 +53,10 @@ def param(default: Any, kind: str, doc: str, *, lo: float | None = None, lo_open
         choices: Allowed strings.
         even: An integer that must be even.
         nullable: ``null`` is allowed.
+        inf: ``inf`` is allowed (a cap that can be switched off); other numbers are finite.
     """
     meta = {"kind": kind, "doc": doc, "lo": lo, "lo_open": lo_open, "hi": hi,
-            "choices": choices, "even": even, "nullable": nullable}
+            "choices": choices, "even": even, "nullable": nullable, "inf": inf}
     if isinstance(default, list):
         default = tuple(default)
     return field(default=default, metadata=meta)
@@ -71,7 +76,7 @@ class RegionParams:
     normalized: bool = param(True, "bool",
                              "f = b²/d² − 1 (true) or the paper's 1/d² − 1/b² (false)")
     push_max: float = param(6.0, "float", "cap on each region's push |Δε_q| [rad/s] (inf: none)",
-                         lo=0, lo_open=True)
+                         lo=0, lo_open=True, inf=True)
     push_margin: float = param(0.05, "float", "the push acts out to (1 + margin)·b, so that an arm "
                             "pulled towards a target inside a region settles outside it rather "
                             "than on its boundary [-]", lo=0, hi=2.0)
@@ -101,7 +106,7 @@ class TaskSpaceParams:
     Ne: int = param(2, "int", "even order of the tracking-region function (16)", lo=2, even=True)
     pull_max: float = param(3.0, "float", "cap on the joint-space task pull |Jᵀ Δε_x| [rad/s] "
                          "(inf: none): a large error must not ask for a runaway speed", lo=0,
-                         lo_open=True)
+                         lo_open=True, inf=True)
     k_p: float = param(10.0, "float", "k_p when its tuning is off [-]", lo=0, lo_open=True)
     k_x: float = param(10.0, "float", "k_x when its tuning is off [-]", lo=0, lo_open=True)
     tune_kp: bool = param(True, "bool", "fuzzy tuning of k_p (designed table)")
@@ -137,7 +142,7 @@ class AFRBCParams:
                               "[1/(kg·m²)]: one Γ for every joint adapts a light wrist hundreds "
                               "of times faster than a shoulder", lo=0)
     theta_max: float = param(50.0, "float", "bound on every |Θ̂ entry| [N·m] (inf: unprotected)",
-                          lo=0, lo_open=True)
+                          lo=0, lo_open=True, inf=True)
     alpha1: str = param("resolved", "str", "virtual control: min_norm (eq. 33 read as the "
                      "minimum-norm solution), simple (q̇_d − A1), projected (closest to q̇_d), "
                      "resolved (closest to the damped resolved rate J#ẋ_d)",
@@ -155,7 +160,7 @@ class AFRBCParams:
                            "per_joint (one basis per joint over its own inputs)",
                            choices=("full", "per_joint"))
     inputs: str = param("q", "str", "approximator inputs: q or q_dq", choices=("q", "q_dq"))
-    sets: int = param(6, "int", "Gaussian sets per approximator input", lo=2)
+    sets: int = param(6, "int", "Gaussian sets per approximator input", lo=2, hi=100)
     q_range: Any = param(None, "pair", "[lo, hi] of the q sets [rad] (null: the trajectory's span "
                       "± 0.3 rad)", nullable=True)
     dq_range: Any = param([-1.0, 1.0], "pair", "[lo, hi] of the q̇ sets [rad/s]")
@@ -218,7 +223,7 @@ class PlantParams:
     noise_dq: float = param(0.0, "float", "std of velocity noise [rad/s]", lo=0)
     torque_limit: Any = param(None, "vector", "torque limits [N·m] (null: the URDF effort)",
                            lo=0, lo_open=True, nullable=True)
-    substeps: int = param(1, "int", "RK4 steps per control period", lo=1)
+    substeps: int = param(1, "int", "RK4 steps per control period", lo=1, hi=100)
 
 
 @dataclass(frozen=True)
@@ -241,8 +246,8 @@ class SingularityParams:
     measure: str | None = param(None, "str", "abs_det, sigma_min or manipulability (null: auto)",
                              choices=("abs_det", "sigma_min", "manipulability"), nullable=True)
     samples: int | None = param(None, "int", "random starts (null: 48 per joint)", lo=1,
-                             nullable=True)
-    seed: int = param(0, "int", "seed of the starts")
+                                hi=MAX_DISCOVERY_SAMPLES, nullable=True)
+    seed: int = param(0, "int", "seed of the starts", lo=0)
 
 
 
@@ -288,4 +293,4 @@ def field_meta(f: dataclasses.Field) -> dict[str, Any]:
     elif default is None:
         nullable = True
     return {"kind": kind, "doc": f.name, "lo": None, "lo_open": False, "hi": None,
-            "choices": None, "even": False, "nullable": nullable}
+            "choices": None, "even": False, "nullable": nullable, "inf": False}

@@ -93,6 +93,8 @@ class ControllerSpec:
         section: Name of that section (default: the controller's name); controllers may share
             one (``afrbc`` and ``region``, ``dls`` and ``pinv``).
         doc: One line for ``--help``.
+        check: ``check(params, robot)`` raising an ``ElregionError`` for parameters that do not
+            fit the robot, run before the singular sets are searched (or ``"module:attr"``).
     """
 
     name: str
@@ -100,6 +102,7 @@ class ControllerSpec:
     params: type | None = None
     section: str | None = None
     doc: str = ""
+    check: Callable[[Any, Robot], None] | str | None = None
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.isidentifier():
@@ -124,11 +127,19 @@ class ControllerSpec:
 
     def build(self, context: ControllerContext) -> Controller:
         """The controller of ``context``."""
-        factory = self.factory
-        if isinstance(factory, str):
-            module, _, attr = factory.partition(":")
-            factory = getattr(importlib.import_module(module), attr)
-        return factory(context)
+        return _resolve(self.factory)(context)
+
+    def check_params(self, params: Any, robot: Robot) -> None:
+        """Run ``check`` (if any) on a scenario's parameters for ``robot``."""
+        if self.check is not None:
+            _resolve(self.check)(params, robot)
+
+
+def _resolve(obj: Any) -> Any:
+    if isinstance(obj, str):
+        module, _, attr = obj.partition(":")
+        return getattr(importlib.import_module(module), attr)
+    return obj
 
 
 _BUILTIN = "elregion.controllers.builtin:"
@@ -136,9 +147,11 @@ _REGISTRY: dict[str, ControllerSpec] = {
     spec.name: spec
     for spec in (
         ControllerSpec("afrbc", _BUILTIN + "afrbc", AFRBCParams,
-                       doc="adaptive fuzzy-region-based control (the paper's controller)"),
+                       doc="adaptive fuzzy-region-based control (the paper's controller)",
+                       check=_BUILTIN + "check_afrbc"),
         ControllerSpec("region", _BUILTIN + "region", AFRBCParams, section="afrbc",
-                       doc="AFRBC with fixed coefficients β/η, k_p, k_x (no fuzzy tuning)"),
+                       doc="AFRBC with fixed coefficients β/η, k_p, k_x (no fuzzy tuning)",
+                       check=_BUILTIN + "check_afrbc"),
         ControllerSpec("dls", _BUILTIN + "dls", DLSParams,
                        doc="task-space computed torque, damped least-squares inverse"),
         ControllerSpec("pinv", _BUILTIN + "pinv", DLSParams, section="dls",
@@ -205,7 +218,8 @@ def _load_entry_points() -> None:
         try:
             obj = ep.load()
             if isinstance(obj, ControllerSpec):
-                spec = ControllerSpec(ep.name, obj.factory, obj.params, obj.section, obj.doc)
+                spec = ControllerSpec(ep.name, obj.factory, obj.params, obj.section, obj.doc,
+                                      obj.check)
             else:
                 spec = ControllerSpec(ep.name, obj, getattr(obj, "params", None),
                                       doc=(getattr(obj, "__doc__", "") or "").strip()

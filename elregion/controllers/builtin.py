@@ -8,9 +8,33 @@ from elregion.controllers.afrbc import AFRBC
 from elregion.controllers.base import Controller
 from elregion.controllers.dls import InverseJacobianControl
 from elregion.controllers.transpose import TransposeControl
+from elregion.exceptions import InvalidParameter
+from elregion.params import AFRBCParams
 from elregion.registry import ControllerContext
+from elregion.robot import Robot
 
-__all__ = ["afrbc", "dls", "pinv", "region", "transpose"]
+__all__ = ["MAX_WEIGHTS", "afrbc", "check_afrbc", "dls", "pinv", "region", "transpose"]
+
+MAX_WEIGHTS = 200_000  # entries of Θ̂: the full basis grows as sets^(inputs)
+
+
+def check_afrbc(params: AFRBCParams, robot: Robot) -> None:
+    """Refuse an approximator too large to build, before anything is searched.
+
+    Raises:
+        InvalidParameter: More than :data:`MAX_WEIGHTS` weights in Θ̂.
+    """
+    if params.feedforward == "nominal":
+        return
+    n = robot.n
+    inputs = 2 if params.inputs == "q_dq" else 1
+    rows = params.sets ** (inputs * n) if params.approximator == "full" else \
+        params.sets ** inputs
+    if rows * n > MAX_WEIGHTS:
+        raise InvalidParameter("afrbc.sets", params.sets,
+                               f"an approximator of at most {MAX_WEIGHTS} weights; "
+                               f"{params.approximator} over {params.inputs} with {params.sets} "
+                               f"sets gives {rows} rules × {n} joints")
 
 
 def afrbc(ctx: ControllerContext) -> Controller:

@@ -1,0 +1,134 @@
+"""What the sub-commands share: the parser, the robot and scenario options, Ctrl-C."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from elregion.parsing import number, number_list, whole_number
+
+__all__ = ["EXIT_BAD_INPUT", "EXIT_DIVERGED", "EXIT_INTERRUPTED", "Interrupts", "Parser",
+           "add_robot_options", "add_scenario_options", "load_robot", "scenario_from_args",
+           "status"]
+
+EXIT_BAD_INPUT = 2
+EXIT_DIVERGED = 3
+EXIT_INTERRUPTED = 130
+
+
+class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line on stderr and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        """One line on stderr and exit code 2 (argparse would print the usage too)."""
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+class Interrupts:
+    """Remember a Ctrl-C, so that a library which swallows KeyboardInterrupt cannot lose it.
+
+    Some imports guard themselves with ``except BaseException``; a Ctrl-C that lands there
+    would be ignored and the run would go on to exit 0. The handler records it; the progress
+    callback and the end of :func:`elregion.cli.main` act on it.
+    """
+
+    seen = False
+
+    @classmethod
+    def handler(cls, signum: int, frame: Any) -> None:  # noqa: ARG003 - signal's signature
+        """The SIGINT handler: record, then interrupt."""
+        cls.seen = True
+        raise KeyboardInterrupt
+
+    @classmethod
+    def check(cls) -> None:
+        """Raise KeyboardInterrupt if a Ctrl-C was seen (and perhaps swallowed)."""
+        if cls.seen:
+            raise KeyboardInterrupt
+
+
+def add_robot_options(p: argparse.ArgumentParser) -> None:
+    """--urdf / --robot, --frame, --task."""
+    group = p.add_argument_group("robot")
+    which = group.add_mutually_exclusive_group()
+    which.add_argument("--urdf", metavar="PATH", help="URDF file of a fixed-base robot")
+    which.add_argument("--robot", metavar="NAME",
+                       help="bundled (exo2dof) or example-robot-data robot name (ur5, panda, "
+                            "...); default: exo2dof")
+    group.add_argument("--frame", metavar="NAME", help="task frame (default: the tool frame)")
+    group.add_argument("--task", choices=("position", "pose"),
+                       help="task space (default: pose for 6 or more joints, else position)")
+
+
+def load_robot(args: argparse.Namespace, default: str = "exo2dof") -> Any:
+    """The robot the options name."""
+    from elregion.robot import Robot
+
+    if args.urdf:
+        return Robot.from_urdf(args.urdf, frame=args.frame, task=args.task)
+    return Robot.from_name(args.robot or default, frame=args.frame, task=args.task)
+
+
+def add_scenario_options(p: argparse.ArgumentParser) -> None:
+    """--config, --preset, the robot options, the run options and --set."""
+    p.add_argument("--config", metavar="FILE|NAME",
+                   help="scenario file, or a bundled one by name: exo2dof, ur5, panda "
+                        "(default: exo2dof, the paper's exoskeleton; with --urdf/--robot and "
+                        "no --config: the generic scenario, see configs/generic.yaml)")
+    p.add_argument("--preset", metavar="NAME",
+                   help="preset of the config file (default: 'default' when it has one)")
+    add_robot_options(p)
+    run = p.add_argument_group("run (each overrides the config)")
+    run.add_argument("--duration", type=number(minimum=0.0), metavar="S",
+                     help="run length [s] (exo2dof: 20)")
+    run.add_argument("--dt", type=number(minimum=0.0), metavar="S",
+                     help="control period [s] (default 0.001)")
+    run.add_argument("--q0", type=number_list(), metavar="a,b,...",
+                     help="initial joint positions [rad] (default: q_d(0))")
+    run.add_argument("--mass-error", type=number(), metavar="F",
+                     help="relative mass error of the controller's model (0.2 = 20 %% heavier; "
+                          "exo2dof: 0.2)")
+    run.add_argument("--seed", type=whole_number(0), metavar="N",
+                     help="seed of the sensor noise (default 0)")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="set any scenario key: a dotted key such as plant.armature=0.02, "
+                          "afrbc.K2=20:10, or an alias (b_E=0.3); repeatable")
+
+
+def scenario_from_args(args: argparse.Namespace) -> tuple[Any, str]:
+    """The scenario of the command line: config and preset, then the options over them."""
+    from elregion.config import ConfigError, apply_overrides, load_scenario
+    from elregion.overrides import parse_setting
+
+    settings = dict(parse_setting(text) for text in args.set)  # refused before any load
+    if args.config or not (args.urdf or args.robot):
+        scenario, preset = load_scenario(args.config, args.preset)
+    else:
+        if args.preset:
+            raise ConfigError("--preset needs --config (presets live in config files)")
+        scenario, preset = load_scenario("generic")
+    over: dict = {}
+    if args.urdf:
+        over.update(urdf=str(args.urdf), robot=None)
+    if args.robot:
+        over.update(robot=args.robot, urdf=None)
+    for key in ("frame", "task", "duration", "dt", "seed"):
+        if getattr(args, key, None) is not None:
+            over[key] = getattr(args, key)
+    if getattr(args, "controller", None):
+        over["controller"] = args.controller
+    if args.q0 is not None:
+        over["q0"] = args.q0
+    if args.mass_error is not None:
+        over["mass_error"] = args.mass_error
+    over.update(settings)
+    if over:
+        scenario = apply_overrides(scenario, over)
+    return scenario, preset
+
+
+def status(message: str, quiet: bool) -> None:
+    """One line of what a slow step after the run is doing (on a terminal only)."""
+    if not quiet and sys.stderr.isatty():
+        print(message, file=sys.stderr, flush=True)

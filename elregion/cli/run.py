@@ -1,0 +1,202 @@
+"""``elregion simulate`` and ``elregion compare``: runs, their reports and their files.
+
+Outputs follow one rule: the files a command writes appear together when it ends — with exit
+code 0, or 3 for a run that diverged (its results up to the divergence are kept) — and a
+command that fails or is interrupted leaves none of them (:class:`elregion.io.OutputSet`).
+Standard output (``--json -``, the tables) is written last, after the files are in place.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from typing import Any
+
+from elregion.cli.common import EXIT_DIVERGED, Interrupts, scenario_from_args, status
+
+__all__ = ["cmd_compare", "cmd_simulate", "compare_table", "metrics_text"]
+
+
+def _check_extras(args: argparse.Namespace) -> None:
+    """Fail at once, not after the run, when an output needs an extra that is missing."""
+    from elregion.exceptions import ConfigError
+
+    needs = []
+    if getattr(args, "html", None):
+        needs += [("meshcat", "viz"), ("trimesh", "viz")]
+    if getattr(args, "plots", None):
+        needs += [("matplotlib", "viz")]
+    import importlib.util
+
+    for module, extra in needs:
+        if importlib.util.find_spec(module) is None:
+            raise ConfigError(f"this output needs {module}: pip install 'elregion[{extra}]'")
+
+
+def run_one(scenario: Any, preset: str, quiet: bool, label: str, *, meshes: bool = False,
+            cache: Any = None) -> tuple[Any, Any]:
+    """Build and simulate one scenario, with a progress bar on a terminal."""
+    from elregion.assembly import build
+    from elregion.progress import Progress
+    from elregion.sim import simulate
+
+    setup = build(scenario, preset, cache=cache)
+    if meshes:  # the HTML needs them: a missing mesh is bad input, found before the run
+        setup.robot.visual_model()
+    with Progress(label, int(round(scenario.duration / scenario.dt)), enabled=not quiet,
+                  unit="sample", check=Interrupts.check) as progress:
+        result = simulate(setup, progress=progress)
+    return setup, result
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    """Run one closed loop; write its metrics, run file, plots and animation."""
+    from elregion.io import OutputSet, check_distinct_outputs, check_output_path, write_json
+
+    check_distinct_outputs({"--json": args.json, "--out": args.out, "--html": args.html,
+                            "--plots": args.plots})
+    check_output_path(args.json, what="--json")
+    for option, directory in (("--out", False), ("--html", False), ("--plots", True)):
+        check_output_path(getattr(args, option[2:]), what=option, directory=directory,
+                          stdout=False)
+    _check_extras(args)
+    scenario, preset = scenario_from_args(args)
+    setup, result = run_one(scenario, preset, args.quiet, f"simulate {scenario.controller}",
+                            meshes=bool(args.html))
+    report = {
+        "robot": result.robot,
+        "controller": result.controller,
+        "preset": preset,
+        "duration_s": float(result.t[-1]) if len(result.t) else 0.0,
+        "dt_s": scenario.dt,
+        "seed": scenario.seed,
+        "metrics": result.metrics(),
+    }
+    with OutputSet() as outputs:
+        if args.json and args.json != "-":
+            write_json(outputs.file(args.json, "--json"), report)
+        if args.out:
+            from elregion.runfile import save_result
+
+            save_result(result, outputs.file(args.out, "--out"))
+        if args.plots:
+            from elregion.viz.plots import plot_run
+
+            status(f"elregion simulate: drawing the plots for {args.plots}", args.quiet)
+            plot_run(result, outputs.folder(args.plots, "--plots"))
+        if args.html:
+            from elregion.viz.export import export_result_html
+
+            status(f"elregion simulate: writing the animation to {args.html}", args.quiet)
+            export_result_html(setup, result, outputs.file(args.html, "--html"))
+        Interrupts.check()
+        outputs.commit()
+    if args.json == "-":
+        write_json("-", report)
+    elif not args.quiet:
+        print(metrics_text(report))
+    if result.diverged:
+        print(f"elregion simulate: the run diverged at t = {result.diverged_at:.4g} s; results "
+              "up to that point were written", file=sys.stderr)
+        return EXIT_DIVERGED
+    return 0
+
+
+def metrics_text(report: dict) -> str:
+    """The metrics of one run as a few readable lines."""
+    m = report["metrics"]
+
+    def fmt(v: float | None, scale: float = 1.0, unit: str = "") -> str:
+        return "n/a" if v is None else f"{v * scale:.4g}{unit}"
+
+    lines = [
+        f"{report['robot']} · {report['controller']} · preset {report['preset']} · "
+        f"{report['duration_s']:.4g} s at {1 / report['dt_s']:.4g} Hz",
+        f"  task RMSE after 5 s      {fmt(m['task_rmse_m'], 1e3, ' mm')}",
+        f"  task max error after 5 s {fmt(m['task_max_error_m'], 1e3, ' mm')}",
+        *([f"  orientation RMSE / max   {fmt(m['orientation_rmse_rad'], 1, ' rad')} / "
+           f"{fmt(m['orientation_max_error_rad'], 1, ' rad')}"]
+          if m.get("orientation_rmse_rad") is not None else []),
+        f"  max |torque| applied     {fmt(m['max_abs_torque_nm'], 1, ' N·m')} "
+        f"(commanded {fmt(m['max_abs_commanded_torque_nm'], 1, ' N·m')})",
+        f"  effort ∫|τ|² dt          {fmt(m['effort_nm2s'], 1, ' N²m²s')} "
+        f"(minus gravity {fmt(m['effort_minus_gravity_nm2s'], 1, '')})",
+        f"  time in singular regions {fmt(m['time_in_singular_region_s'], 1, ' s')}, "
+        f"first out at {fmt(m['exit_singular_region_s'], 1, ' s')}",
+        f"  min singularity measure  {fmt(m['min_singularity_measure'])}",
+        f"  diverged                 {'yes' if m['diverged'] else 'no'}",
+    ]
+    return "\n".join(lines)
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    """Run several controllers on one scenario; a table, and JSON if asked."""
+    from elregion.assembly import DiscoveryCache
+    from elregion.config import scenario_to_dict
+    from elregion.exceptions import InvalidParameter
+    from elregion.io import OutputSet, check_output_path, write_json
+    from elregion.registry import available_controllers, controller_spec
+
+    check_output_path(args.json, what="--json")
+    names = [c for c in args.controllers.split(",") if c]
+    if not names:
+        raise InvalidParameter("--controllers", args.controllers,
+                               f"a comma-separated list of {', '.join(available_controllers())}")
+    for name in names:
+        controller_spec(name)  # an unknown name is refused before any run
+    scenario, preset = scenario_from_args(args)
+    cache = DiscoveryCache()  # one search of the singular sets for every controller
+    results = []
+    for name in names:
+        sc = dataclasses.replace(scenario, controller=name)
+        _, result = run_one(sc, preset, args.quiet, f"compare {name}", cache=cache)
+        results.append({"controller": name, "metrics": result.metrics()})
+    data = {"scenario": {"preset": preset, **scenario_to_dict(scenario)}, "results": results}
+    with OutputSet() as outputs:
+        if args.json and args.json != "-":
+            write_json(outputs.file(args.json, "--json"), data)
+        Interrupts.check()
+        outputs.commit()
+    if args.json == "-":
+        write_json("-", data)
+    else:
+        print(compare_table(scenario, preset, results))
+    return EXIT_DIVERGED if any(r["metrics"]["diverged"] for r in results) else 0
+
+
+def compare_table(scenario: Any, preset: str, results: list[dict]) -> str:
+    """One row per controller, the columns a control engineer reads first."""
+    cols = [("controller", None), ("RMSE mm", ("task_rmse_m", 1e3)),
+            ("max err mm", ("task_max_error_m", 1e3)),
+            *([("rot RMSE rad", ("orientation_rmse_rad", 1))]
+              if any(r["metrics"].get("orientation_rmse_rad") is not None for r in results)
+              else []),
+            ("max|τ| N·m", ("max_abs_torque_nm", 1)),
+            ("cmd|τ| N·m", ("max_abs_commanded_torque_nm", 1)),
+            ("effort", ("effort_nm2s", 1)), ("effort−G", ("effort_minus_gravity_nm2s", 1)),
+            ("in region s", ("time_in_singular_region_s", 1)),
+            ("exit s", ("exit_singular_region_s", 1)), ("diverged", ("diverged", None))]
+    rows = [[c for c, _ in cols]]
+    for r in results:
+        row = [r["controller"]]
+        for _, spec in cols[1:]:
+            assert spec is not None  # only the first column has none
+            key, scale = spec
+            v = r["metrics"].get(key)
+            if isinstance(v, bool):
+                row.append("yes" if v else "no")
+            elif v is None:
+                row.append("-")
+            else:
+                row.append(f"{v * scale:.4g}")
+        rows.append(row)
+    widths = [max(len(row[i]) for row in rows) for i in range(len(cols))]
+    out = [f"{scenario.robot or scenario.urdf} · preset {preset} · {scenario.duration:g} s · "
+           f"mass error {scenario.mass_error:+.0%}"]
+    for i, row in enumerate(rows):
+        out.append("  ".join(c.rjust(w) if j else c.ljust(w) for j, (c, w) in
+                             enumerate(zip(row, widths))))
+        if i == 0:
+            out.append("  ".join("-" * w for w in widths))
+    return "\n".join(out)
