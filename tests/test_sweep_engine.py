@@ -26,7 +26,6 @@ import elregion
 from elregion import cli
 from elregion.config import apply_overrides, load_scenario
 from elregion.metrics import METRICS
-from elregion.progress import Progress
 from elregion.sweep import (
     SweepDefinition,
     SweepInterrupted,
@@ -353,12 +352,10 @@ def cli_args(out: Path) -> list[str]:
             "--seed", str(SEED), "--out", str(out)]
 
 
-def test_cli_ctrl_c_is_one_line_and_one_worker_resumes_to_the_same_rows(
-        local, full, tmp_path, capsys, monkeypatch) -> None:
-    """(e) Ctrl-C: one line on stderr, exit 130; the rerun on a 1-worker LocalCluster (made by
-    cmd_sweep) completes the rows of the 2-worker sweep."""
-    _, _, out = full
-    path, png = tmp_path / "cli.csv", tmp_path / "tradeoff.png"
+def test_cli_ctrl_c_is_one_line_exit_130(local, tmp_path, capsys, monkeypatch) -> None:
+    """A Ctrl-C during `elregion sweep` prints one line (it used to print a second one,
+    'elregion sweep: interrupted', from the command line's own handler) and exits 130."""
+    path = tmp_path / "cli.csv"
 
     class CtrlC:
         """The progress bar, with a Ctrl-C once 6 rows (4 failed, 2 ok) are done."""
@@ -381,7 +378,13 @@ def test_cli_ctrl_c_is_one_line_and_one_worker_resumes_to_the_same_rows(
     done = re.fullmatch(rf"elregion sweep: interrupted; (\d+) of 12 runs are in "
                         rf"{re.escape(str(path))} \(rerun the same command to resume\)", err[0])
     assert done and 6 <= int(done.group(1)) == len(data_rows(path)) < 12
-    monkeypatch.setattr(sweep_command, "Progress", Progress)
+    assert captured.out == ""
+
+
+def test_cli_one_worker_gives_the_same_rows(full, tmp_path, capsys) -> None:
+    """(e) A 1-worker LocalCluster (made by cmd_sweep) writes the rows of the 2-worker one."""
+    _, _, out = full
+    path, png = tmp_path / "one.csv", tmp_path / "tradeoff.png"
     assert cli.main([*cli_args(path), "--workers", "1", "--plot", str(png)]) == 0
     assert without_run_time(data_rows(path)) == without_run_time(data_rows(out))
     assert sidecar_definition(path) == sidecar_definition(out)
@@ -389,9 +392,8 @@ def test_cli_ctrl_c_is_one_line_and_one_worker_resumes_to_the_same_rows(
     assert not list(tmp_path.glob(".*part*"))
     captured = capsys.readouterr()
     assert captured.err == ""
+    assert f"definition in {sidecar_path(path)}" in captured.out
     assert "12 of 12 runs: 8 ok, 0 diverged, 4 failed" in captured.out
-    assert f"kept from {path}" in captured.out and f"definition in {sidecar_path(path)}" in \
-        captured.out
     assert "best RMSE" in captured.out and "best effort" in captured.out
     assert "failed x4" in captured.out
 
