@@ -109,7 +109,7 @@ def test_sidecar_holds_the_definition(written) -> None:
     assert data["scenario"] == scenario_to_dict(d.scenario) and data["preset"] == d.preset
     assert data["grid"] == [["b_E", "regions.b_external", [-1.0, 0.2, 0.26]],
                             ["mass_error", "mass_error", [0.0, 0.2]],
-                            ["duration", "duration", [0.3]],
+                            ["duration", "duration", [0.2]],
                             ["singularities.samples", "singularities.samples", [16]]]
     assert (data["samples"], data["seed"], data["q0_spread_rad"]) == (2, SEED, 0.05)
     assert (data["runs"], data["settings"], data["csv"]) == (12, 6, "runs.csv")

@@ -1,7 +1,7 @@
 """Shared data of the sweep tests: the main sweep's definition, synthetic rows, CSV readers.
 
 No tests here. The main sweep: 3 b_E (one invalid) x 2 mass errors x 2 samples = 12 rows, 8 of
-them runs of 0.3 s. ``singularities.samples=16``: discovery from 16 random starts finds the
+them runs of 0.2 s. ``singularities.samples=16``: discovery from 16 random starts finds the
 exoskeleton's two singular sets as the default 96 do, in 0.2 s instead of 4 s per process.
 """
 
@@ -18,7 +18,7 @@ from elregion.config import load_scenario
 from elregion.metrics import METRICS
 from elregion.sweep import SweepDefinition, add_parser, parse_grid
 
-PARAMS = ["b_E=-1,0.2,0.26", "mass_error=0,0.2", "duration=0.3", "singularities.samples=16"]
+PARAMS = ["b_E=-1,0.2,0.26", "mass_error=0,0.2", "duration=0.2", "singularities.samples=16"]
 SAMPLES = 2
 SEED = 7
 

@@ -2,7 +2,7 @@
 the command line end to end, and a killed sweep that leaves nothing on stderr.
 
 The module's LocalCluster (2 workers) is started by the engine's own :func:`start_local`, once;
-the runs are 0.3 s exoskeleton runs (see tests/test_sweep_data.py).
+the runs are 0.2–0.3 s exoskeleton runs (see tests/test_sweep_data.py).
 """
 
 from __future__ import annotations
@@ -165,7 +165,7 @@ def test_sweep_rows_match_runs_one_by_one(full) -> None:
     ok = [r for r in outcome.rows if r["status"] == "ok"]
     for row in (ok[0], ok[3], ok[-1]):
         scenario = apply_overrides(d.scenario, {
-            "b_E": row["b_E"], "mass_error": row["mass_error"], "duration": 0.3,
+            "b_E": row["b_E"], "mass_error": row["mass_error"], "duration": 0.2,
             "singularities.samples": 16, "q0": row["q0_rad"], "seed": row["seed"]})
         metrics = elregion.simulate(elregion.build(scenario, d.preset)).metrics()
         assert {k: row[k] for k in METRICS} == metrics  # bit-identical

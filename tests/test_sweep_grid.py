@@ -86,7 +86,7 @@ def test_grid_order_runs_and_fingerprint() -> None:
     assert d.index(1, 2) == 5
     # Equal definitions, equal prints; any change of what decides the rows changes it.
     assert definition().fingerprint() == definition(
-        ["b_E=-1.0,0.2,0.26", "mass_error=0.0,0.2", "duration=0.3",
+        ["b_E=-1.0,0.2,0.26", "mass_error=0.0,0.2", "duration=0.2",
          "singularities.samples=16.0"]).fingerprint()
     prints = {definition().fingerprint(), definition(seed=8).fingerprint(),
               definition(samples=3).fingerprint(), definition(q0_spread=0.1).fingerprint(),
