@@ -130,8 +130,8 @@ def start_local(handles: dict[str, Any], workers: int, *, dashboard: bool = Fals
 
     # Without the dashboard, Dask's HTTP servers still start (on 127.0.0.1): with no routes
     # they answer 404 to everything, instead of serving pages about the cluster.
-    no_routes = {} if dashboard else {"distributed.scheduler.http.routes": [],
-                                      "distributed.worker.http.routes": []}
+    no_routes: dict[str, list] = {} if dashboard else {
+        "distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
     http = f"{LOOPBACK}:0"  # a free port on the loopback address, never 0.0.0.0 or 8787
     with dask.config.set(no_routes), _stop_signals_blocked():
         # Worker-side errors reach the rows (status failed, with the message); the cluster's
