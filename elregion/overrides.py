@@ -63,6 +63,8 @@ def parse_value(token: str, meta: dict, where: str) -> Any:
         return float(parse_number(text, where))
     if kind == "int":
         value = parse_number(text, where)
+        # 2.5 for an int field stays 2.5: the scenario's validation refuses it with its own
+        # message instead of a silent rounding here.
         return int(value) if float(value).is_integer() else value
     if kind == "bool":
         if text.lower() not in ("true", "false"):
