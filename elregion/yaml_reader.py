@@ -107,5 +107,7 @@ def read_yaml(path: Path) -> Any:
                           f"{short(str(getattr(e, 'problem', e)), 200)}") from None
     except RecursionError:
         raise ConfigError(f"the YAML in {path} is nested too deeply") from None
+    except (ValueError, OverflowError) as e:  # a 5000-digit number, a date out of range
+        raise ConfigError(f"a value in {path} cannot be read: {short(str(e), 200)}") from None
     finally:
         loader.dispose()

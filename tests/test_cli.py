@@ -206,3 +206,98 @@ def test_a_swallowed_ctrl_c_still_ends_as_interrupted(monkeypatch, capsys) -> No
         signal.signal(signal.SIGINT, previous)
         cli._Interrupts.seen = False
     assert "interrupted" in capsys.readouterr().err
+
+
+# ----------------------------------------------------------------------------- outputs (#17)
+def test_outputs_appear_together_or_not_at_all(tmp_path, monkeypatch) -> None:
+    # A failure while drawing the plots (after the JSON and NPZ were written aside) leaves
+    # none of the outputs, and an existing file is left as it was.
+    from elregion.viz import plots
+
+    old = tmp_path / "m.json"
+    old.write_text("previous")
+
+    def broken(result, out_dir):
+        raise KeyboardInterrupt  # Ctrl-C while drawing
+
+    monkeypatch.setattr(plots, "plot_run", broken)
+    ran = run("simulate", "--duration", "0.2", "--quiet", "--json", str(old), "--out",
+              str(tmp_path / "r.npz"), "--plots", str(tmp_path / "plots"))
+    assert ran.returncode == 130 and "interrupted" in ran.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json"]
+    assert old.read_text() == "previous"
+
+
+def test_a_whole_set_of_outputs_is_written(tmp_path) -> None:
+    ran = run("simulate", "--duration", "0.2", "--quiet", "--json", str(tmp_path / "m.json"),
+              "--out", str(tmp_path / "r.npz"), "--plots", str(tmp_path / "plots"))
+    assert ran.returncode == 0, ran.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.json", "plots", "r.npz"]
+    assert len(list((tmp_path / "plots").glob("*.png"))) == 9
+    assert not list(tmp_path.glob(".*"))  # nothing staged is left behind
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--out", "-"], "standard output is not possible here"),
+    (["--json", "/dev/null"], "not a regular file"),
+    (["--out", "{tmp}/x.npz", "--json", "{tmp}/x.npz"], "the same file as --json"),
+    (["--seed", "-1"], "expected a number >= 0"),
+    (["--set", "afrbc.gama=1"], "did you mean afrbc.gamma"),
+    (["--set", "duration"], "expected KEY=VALUE"),
+    (["--set", "plant.noise_q=loud"], "'loud' is not a number"),
+    (["--config", "ur6"], "bundled configs, by name"),
+])
+def test_more_bad_input_is_one_line(tmp_path, args, message) -> None:
+    ran = run("simulate", "--duration", "0.2", *[a.format(tmp=tmp_path) for a in args])
+    assert_bad_input(ran, message)
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_fifo_is_not_replaced(tmp_path) -> None:
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    assert_bad_input(run("simulate", "--duration", "0.2", "--out", str(fifo)),
+                     "not a regular file")
+    assert fifo.exists() and not fifo.is_file()
+
+
+def test_set_reaches_any_key_and_is_applied(tmp_path) -> None:
+    out = tmp_path / "m.json"
+    ran = run("compare", "--controllers", "dls", "--duration", "0.2", "--quiet",
+              "--set", "dls.kp=50", "--set", "plant.noise_q=0", "--json", str(out))
+    assert ran.returncode == 0, ran.stderr
+    data = json.loads(out.read_text())
+    assert data["scenario"]["dls"]["kp"] == 50.0 and data["scenario"]["plant"]["noise_q"] == 0.0
+
+
+def test_version_and_help_show_what_a_user_needs() -> None:
+    ran = run("--version")
+    assert ran.returncode == 0 and ran.stdout.startswith("elregion ")
+    ran = run("simulate", "--help")
+    assert ran.returncode == 0
+    for text in ("default: afrbc", "--set KEY=VALUE", "default 0.001", "configs/generic.yaml"):
+        assert text in " ".join(ran.stdout.split()), text
+
+
+def test_a_closed_pipe_ends_quietly(tmp_path) -> None:
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT),
+                                                       os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run(
+        f"{sys.executable} -m elregion singularities --json - | head -c 10",
+        shell=True, capture_output=True, text=True, env=env, timeout=300)
+    assert proc.stdout == '{\n  "robot'
+    assert proc.stderr == "", proc.stderr
+
+
+def test_plot_of_a_foreign_npz_writes_nothing(tmp_path) -> None:
+    import numpy as np
+
+    bad = tmp_path / "x.npz"
+    np.savez(bad, t=np.arange(3.0))
+    assert_bad_input(run("plot", str(bad), "--plots", str(tmp_path / "plots")),
+                     "not an elregion run")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["x.npz"]
+
+
+def test_bench_refuses_an_endless_run() -> None:
+    assert_bad_input(run("bench", "--duration", "inf"), "finite")
