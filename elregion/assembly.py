@@ -35,7 +35,7 @@ class Setup:
     Attributes:
         scenario: The validated scenario.
         preset: Name of its preset (a label).
-        robot: The plant's robot (true model).
+        robot: The plant's robot (the true model, with ``plant.armature`` if any).
         model: The controller's model (mass error applied; its own Pinocchio data).
         report: The singular sets.
         regions: The singular regions (radius b): metrics, plots and the HTML use them.
@@ -197,8 +197,15 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
         trajectory = make_trajectory(robot, scenario.trajectory, center=center)
     q_d0, _, _ = trajectory(0.0)
     q0 = inputs.q0 if inputs.q0 is not None else robot.check_configuration(q_d0, "q0")
-    # The controller's model has its own Pinocchio data: it never shares the plant's.
+    # The controller's model has its own Pinocchio data: it never shares the plant's, and it
+    # knows nothing of the plant's armature.
     model = robot.with_mass_scale(1.0 + scenario.mass_error)
+    armature = per_joint(scenario.plant.armature, robot.n, "plant.armature")
+    plant = robot
+    if np.any(armature > 0):
+        plant = robot.with_mass_scale(1.0)  # a copy of the true model, its own data
+        plant.model.armature = armature
+        plant.data = plant.model.createData()
     lo, hi = trajectory.span()
     q_range = np.stack([np.maximum(lo - 0.3, robot.sample_lower),
                         np.minimum(hi + 0.3, robot.sample_upper)], axis=1)
@@ -211,7 +218,7 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
                                 torque_limit=inputs.torque_limit)
     controller = spec.build(context)
     controller.set_trajectory(trajectory)
-    return Setup(scenario, preset, robot, model, report, regions, control_regions,
+    return Setup(scenario, preset, plant, model, report, regions, control_regions,
                  task_regions, trajectory, controller, q0, inputs.dq0, inputs.torque_limit)
 
 

@@ -224,6 +224,12 @@ class PlantParams:
     torque_limit: Any = param(None, "vector", "torque limits [N·m] (null: the URDF effort)",
                            lo=0, lo_open=True, nullable=True)
     substeps: int = param(1, "int", "RK4 steps per control period", lo=1, hi=100)
+    armature: Any = param(0.0, "vector", "rotor inertia reflected to each joint [kg·m²], "
+                          "added to the plant's M(q) only (Pinocchio's model.armature): the "
+                          "controller's model does not know it", lo=0)
+    delay: int = param(0, "int", "measurement delay [control samples]: the controller sees "
+                       "the state of that many periods ago (the initial state before that)",
+                       lo=0, hi=1000)
 
 
 @dataclass(frozen=True)

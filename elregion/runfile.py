@@ -46,6 +46,7 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> None:
         "task_axes": list(result.task_axes), "region_kinds": list(result.region_kinds),
         "region_names": list(result.region_names), "diverged": result.diverged,
         "diverged_at": result.diverged_at, "wall_time": result.wall_time,
+        "period": result.period,
         "channels": {name: {"shape": list(c.shape), "unit": c.unit, "doc": c.doc,
                             "labels": list(c.labels)}
                      for name, c in result.channel_info.items()},
@@ -93,6 +94,7 @@ def load_result(path: str | os.PathLike[str]) -> SimulationResult:
             region_kinds=tuple(meta["region_kinds"]), region_names=tuple(meta["region_names"]),
             diverged=bool(meta["diverged"]), diverged_at=meta["diverged_at"],
             wall_time=float(meta["wall_time"]), channels=channels, channel_info=info,
+            period=None if meta.get("period") is None else float(meta["period"]),
             orientation_error=arrays.get("orientation_error"), **fields,
         )
         _check_consistent(result)

@@ -15,6 +15,7 @@ records the channels the controller declares.
 
 from __future__ import annotations
 
+import collections
 import math
 import time
 from collections.abc import Callable, Mapping
@@ -69,6 +70,7 @@ class SimulationResult:
         diverged: Whether the run was stopped by a non-finite or runaway state.
         diverged_at: Time of the divergence [s], or None.
         wall_time: Seconds the run took.
+        period: Period of the reference [s] (the slowest joint's), None if it holds still.
     """
 
     robot: str
@@ -105,6 +107,7 @@ class SimulationResult:
     diverged: bool = False
     diverged_at: float | None = None
     wall_time: float = 0.0
+    period: float | None = None
 
     @property
     def dt(self) -> float:
@@ -124,7 +127,7 @@ class SimulationResult:
 
     def metrics(self) -> dict:
         """The metrics of :func:`elregion.metrics.compute_metrics`."""
-        from elregion.metrics import compute_metrics
+        from elregion.metrics import compute_metrics  # metrics reads the result
 
         return compute_metrics(self)
 
@@ -199,14 +202,21 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
 
     q, v = setup.q0.copy(), setup.dq0.copy()
     state = controller.initial_state()
+    delay = plant.delay
+    history: collections.deque = collections.deque([(q, v)] * delay, maxlen=delay + 1)
     diverged, diverged_at = False, None
     last = steps
     h = dt / plant.substeps
     start = time.perf_counter()
     for k in range(steps + 1):
         tk = t[k]
-        qm = q if noise_q is None else q + noise_q[k]
-        vm = v if noise_dq is None else v + noise_dq[k]
+        if delay:  # the measurement of `delay` periods ago (the initial state before that)
+            history.append((q, v))
+            q_seen, v_seen = history[0]
+        else:
+            q_seen, v_seen = q, v
+        qm = q_seen if noise_q is None else q_seen + noise_q[k]
+        vm = v_seen if noise_dq is None else v_seen + noise_dq[k]
         out = controller.compute(tk, qm, vm, state, ref.at(k))
         tau = np.maximum(np.minimum(out.tau, limit), neg_limit)
         # Log the plant's own state (what really happened), with what the controller decided.
@@ -279,6 +289,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         diverged=diverged,
         diverged_at=diverged_at,
         wall_time=wall,
+        period=setup.trajectory.period,
     )
 
 

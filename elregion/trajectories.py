@@ -64,6 +64,14 @@ class JointTrajectory:
         ddq = -self.amplitude * self.omega**2 * s
         return q, dq, ddq
 
+    @property
+    def period(self) -> float | None:
+        """Period of the slowest moving joint [s]; None if no joint moves."""
+        moving = (self.omega > 0) & (self.amplitude != 0)
+        if not np.any(moving):
+            return None
+        return float(2 * np.pi / self.omega[moving].min())
+
     def span(self) -> tuple[np.ndarray, np.ndarray]:
         """Lowest and highest q_d of each joint [rad]."""
         moving = self.omega > 0

@@ -45,15 +45,60 @@ def test_effort_torques_and_singularity_measure() -> None:
     assert m["min_singularity_measure"] == pytest.approx(0.5)
 
 
-def test_time_in_regions_and_the_exit() -> None:
+def test_time_in_regions_exits_and_entries() -> None:
     a = _arrays(k=1001)
     rho = np.full((1001, 1), 2.0)
     rho[:100] = 0.5  # inside for 0.1 s at the start
     m = metrics_from_arrays(**{**a, "rho": rho})
     assert m["time_in_singular_region_s"] == pytest.approx(0.1)
-    assert m["exit_singular_region_s"] == pytest.approx(0.1)
+    assert m["first_exit_singular_region_s"] == pytest.approx(0.1)
+    assert m["exit_singular_region_s"] == pytest.approx(0.1) and m["region_entries"] == 0
+    # It comes back three times: the first exit hides that, the last exit and entries do not.
+    for start in (300, 500, 860):
+        rho[start:start + 8] = 0.9
+    m = metrics_from_arrays(**{**a, "rho": rho})
+    assert m["first_exit_singular_region_s"] == pytest.approx(0.1)
+    assert m["exit_singular_region_s"] == pytest.approx(0.868) and m["region_entries"] == 3
     never = metrics_from_arrays(**{**a, "rho": np.full((1001, 1), 0.5)})
+    assert never["first_exit_singular_region_s"] is None
     assert never["exit_singular_region_s"] is None
+    outside = metrics_from_arrays(**a)
+    assert outside["exit_singular_region_s"] == 0.0 and outside["region_entries"] == 0
+
+
+def test_the_window_of_a_short_run_is_its_second_half_and_says_so() -> None:
+    long = metrics_from_arrays(**_arrays(k=20001))
+    assert long["rmse_window_s"] == 5.0
+    a = _arrays(k=4001)  # a 4 s run
+    p = a["p"].copy()
+    p[:, 0] = np.where(a["t"] >= 2.0, 0.001, 0.5)
+    m = metrics_from_arrays(**{**a, "p": p})
+    assert m["rmse_window_s"] == pytest.approx(2.0) and m["task_rmse_m"] == pytest.approx(0.001)
+
+
+def test_torque_rate_is_the_mean_change_per_second_over_the_window() -> None:
+    a = _arrays(k=20001)
+    tau = np.zeros((20001, 2))
+    tau[:, 0] = np.where(np.arange(20001) % 2, 1.0, -1.0)  # ±1 N·m every sample on joint 1
+    m = metrics_from_arrays(**{**a, "tau": tau})
+    assert m["torque_rate_nm_s"] == pytest.approx(2.0 / 1e-3 / 2)  # joint 2 is still
+    smooth = metrics_from_arrays(**{**a, "tau": np.tile(np.sin(a["t"])[:, None], (1, 2))})
+    assert smooth["torque_rate_nm_s"] == pytest.approx(
+        np.mean(np.abs(np.cos(a["t"][a["t"] >= 5.0]))), rel=1e-3)
+
+
+def test_theta_settling_from_period_to_period_change() -> None:
+    a = _arrays(k=30001)
+    t = a["t"]
+    theta = np.stack([1.0 - np.exp(-t / 2.0), 2.0 + 0 * t], axis=1)  # settles like e^(-t/2)
+    m = metrics_from_arrays(**a, theta=theta, period=5.0)
+    # change over T: e^{-t/2}(1 − e^{-T/2}) / ‖Θ(t+T)‖ < 5 %: from t ≈ 3.1 s here
+    rel = np.exp(-t / 2) * (1 - np.exp(-2.5)) / np.hypot(1 - np.exp(-(t + 5) / 2), 2.0)
+    expected = t[np.flatnonzero(rel >= 0.05)[-1] + 1]
+    assert m["theta_settling_s"] == pytest.approx(expected, abs=2e-3)
+    assert metrics_from_arrays(**a, theta=theta, period=None)["theta_settling_s"] is None
+    drifting = np.stack([t, 0 * t], axis=1)
+    assert metrics_from_arrays(**a, theta=drifting, period=5.0)["theta_settling_s"] is None
 
 
 def test_orientation_and_divergence() -> None:

@@ -135,3 +135,34 @@ def test_external_torque_window_and_friction_act_on_the_plant(hold) -> None:
                     plant=PlantParams(viscous=2.0))
     c = simulate(damped)
     assert np.max(np.abs(c.dq[-1])) < np.max(np.abs(a.dq[-1]))
+
+
+def test_armature_is_the_plants_alone(build) -> None:
+    # Rotor inertia slows the plant's response to the same torque; the controller's model
+    # does not know it.
+    setup = build(Scenario(robot="exo2dof", duration=0.3, q0=(0.3, 0.8),
+                           trajectory=TrajectoryParams(kind="hold"),
+                           plant=PlantParams(armature=0.05)))
+    assert np.all(setup.robot.model.armature == 0.05)
+    assert not np.any(setup.model.model.armature)
+    q, v, tau = np.array([0.3, 0.8]), np.zeros(2), np.array([2.0, 1.0])
+    slow = setup.robot.forward_dynamics(q, v, tau)
+    fast = setup.model.with_mass_scale(1 / 1.0).forward_dynamics(q, v, tau)
+    assert np.all(np.abs(slow) < np.abs(fast))
+
+
+def test_measurement_delay_shows_the_controller_the_past(hold) -> None:
+    class Echo(_Constant):
+        @property
+        def channels(self):
+            return {"q_seen": Channel((2,), "rad", "the q the controller received")}
+
+        def compute(self, t, q, dq, state, ref=None):
+            out = super().compute(t, q, dq, state, ref)
+            return out._replace(log={"q_seen": q})
+
+    setup = hold(0.2, controller=lambda m: Echo(m, [3.0, 0.0]), plant=PlantParams(delay=3))
+    r = simulate(setup)
+    seen = r.channels["q_seen"]
+    np.testing.assert_array_equal(seen[:4], np.tile(r.q[0], (4, 1)))  # the start, then...
+    np.testing.assert_array_equal(seen[3:], r.q[:-3])  # ...the state of three periods ago

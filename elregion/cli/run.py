@@ -113,17 +113,21 @@ def metrics_text(report: dict) -> str:
     lines = [
         f"{report['robot']} · {report['controller']} · preset {report['preset']} · "
         f"{report['duration_s']:.4g} s at {1 / report['dt_s']:.4g} Hz",
-        f"  task RMSE after 5 s      {fmt(m['task_rmse_m'], 1e3, ' mm')}",
-        f"  task max error after 5 s {fmt(m['task_max_error_m'], 1e3, ' mm')}",
+        f"  {'task RMSE after ' + format(m['rmse_window_s'], '.3g') + ' s':<25}"
+        f"{fmt(m['task_rmse_m'], 1e3, ' mm')}",
+        f"  task max error after it  {fmt(m['task_max_error_m'], 1e3, ' mm')}",
         *([f"  orientation RMSE / max   {fmt(m['orientation_rmse_rad'], 1, ' rad')} / "
            f"{fmt(m['orientation_max_error_rad'], 1, ' rad')}"]
           if m.get("orientation_rmse_rad") is not None else []),
         f"  max |torque| applied     {fmt(m['max_abs_torque_nm'], 1, ' N·m')} "
         f"(commanded {fmt(m['max_abs_commanded_torque_nm'], 1, ' N·m')})",
+        f"  torque rate after it     {fmt(m['torque_rate_nm_s'], 1, ' N·m/s')}",
         f"  effort ∫|τ|² dt          {fmt(m['effort_nm2s'], 1, ' N²m²s')} "
         f"(minus gravity {fmt(m['effort_minus_gravity_nm2s'], 1, '')})",
         f"  time in singular regions {fmt(m['time_in_singular_region_s'], 1, ' s')}, "
-        f"first out at {fmt(m['exit_singular_region_s'], 1, ' s')}",
+        f"out at {fmt(m['first_exit_singular_region_s'], 1, ' s')} (last exit "
+        f"{fmt(m['exit_singular_region_s'], 1, ' s')}, {m['region_entries']} entries)",
+        f"  Θ̂ settled at             {fmt(m['theta_settling_s'], 1, ' s')}",
         f"  min singularity measure  {fmt(m['min_singularity_measure'])}",
         f"  diverged                 {'yes' if m['diverged'] else 'no'}",
     ]
@@ -175,8 +179,10 @@ def compare_table(scenario: Any, preset: str, results: list[dict]) -> str:
             ("max|τ| N·m", ("max_abs_torque_nm", 1)),
             ("cmd|τ| N·m", ("max_abs_commanded_torque_nm", 1)),
             ("effort", ("effort_nm2s", 1)), ("effort−G", ("effort_minus_gravity_nm2s", 1)),
+            ("τ rate N·m/s", ("torque_rate_nm_s", 1)),
             ("in region s", ("time_in_singular_region_s", 1)),
-            ("exit s", ("exit_singular_region_s", 1)), ("diverged", ("diverged", None))]
+            ("exit s", ("exit_singular_region_s", 1)), ("entries", ("region_entries", 1)),
+            ("diverged", ("diverged", None))]
     rows = [[c for c, _ in cols]]
     for r in results:
         row = [r["controller"]]

@@ -76,6 +76,7 @@ class AFRBC(Controller):
     """
 
     name = "afrbc"
+    THETA_LOG_LIMIT = 512  # Θ̂ is logged whole up to this many weights (‖Θ̂‖ always)
 
     def __init__(
         self,
@@ -147,6 +148,10 @@ class AFRBC(Controller):
                               tuple(model.joint_names)),
             "s": Channel((), "-", "s = Δε_xᵀẋ_d of (33)"),
         }
+        if self.approximator is not None and \
+                self.approximator.rows * n <= self.THETA_LOG_LIMIT:
+            self._channels["theta"] = Channel((self.approximator.rows, n), "N·m",
+                                              "fuzzy weights Θ̂ (row: rule, column: joint)")
 
     @property
     def regions(self) -> list[Region]:
@@ -271,6 +276,7 @@ class AFRBC(Controller):
             "A1": A1,
             "alpha1": alpha1,
             "s": s,
+            "theta": state.theta,
         }
         update = AFRBCUpdate(t=t, theta_rate=rate, coefficients=pushes.filtered, k_p=k_p_state,
                              k_x=k_x_state, alpha1=alpha1, alpha1_dot=alpha1_dot,

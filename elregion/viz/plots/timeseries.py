@@ -12,7 +12,7 @@ if TYPE_CHECKING:
 
     from elregion.sim import SimulationResult
 
-from elregion.metrics import RMSE_WINDOW_START_S, metrics_from_arrays
+from elregion.metrics import metrics_from_arrays, window_start
 from elregion.viz.plots.view import (
     _DRAWN_CHANNELS,
     View,
@@ -283,9 +283,9 @@ def _task_error(fig: Figure, view: View) -> None:
         rho=r.rho, position_axes=r.position_axes, diverged=r.diverged)
     rmse = metrics["task_rmse_m"]
     # The window of metrics_from_arrays: t >= 5 s, or the whole run when it is shorter.
-    window = view.t >= RMSE_WINDOW_START_S - 1e-9
-    w0 = RMSE_WINDOW_START_S if np.any(window) else float(view.t[0]) if len(view.t) else 0.0
-    w_name = f"t ≥ {RMSE_WINDOW_START_S:g} s" if np.any(window) else "whole run (< 5 s)"
+    # The window of the metrics: t ≥ 5 s, or the second half of a run shorter than 10 s.
+    w0 = window_start(view.t)
+    w_name = f"t ≥ {w0:.3g} s"
     rmse_txt = "n/a (non-finite)" if rmse is None else f"{1e3 * rmse:.3g} mm"
     if len(view.t):
         ax.axvspan(w0, view.t[-1], color="tab:green", alpha=0.10, lw=0,
