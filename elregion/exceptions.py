@@ -111,3 +111,36 @@ class UnknownRobot(ElregionError, LookupError):
 
     def __str__(self) -> str:
         return str(self.args[0])
+
+
+class URDFTooLarge(RobotLoadError):
+    """The URDF exceeds a size limit of :mod:`elregion.urdf` (bytes, links or joints on a chain).
+
+    The limits are checked before Pinocchio parses the file, which could otherwise take tens
+    of GB or overflow its stack; the message names the limit.
+    """
+
+
+class MimicJointError(RobotLoadError):
+    """A mimic joint would be a controlled joint, which elregion cannot simulate or control.
+
+    The message names the joint, the joint it follows and how to load the robot (lock the
+    followed joint, choose another frame, or remove the ``<mimic>``).
+    """
+
+
+class MasslessLink(RobotLoadError):
+    """A moving link carries no mass or inertia, so the joint-space inertia matrix is singular.
+
+    Attributes:
+        link: The link the joint moves.
+        joint: The joint that moves nothing.
+    """
+
+    def __init__(self, message: str, *, link: str, joint: str) -> None:
+        self.link = link
+        self.joint = joint
+        super().__init__(message)
+
+
+__all__ += ["MasslessLink", "MimicJointError", "URDFTooLarge"]

@@ -1,4 +1,4 @@
-"""The robot layer: the one place in elregion that calls Pinocchio.
+"""The robot layer's model: a fixed-base robot and its kinematics and dynamics.
 
 A :class:`Robot` is a fixed-base serial chain loaded from a URDF file (or from an
 example-robot-data name), reduced to the joints that move a chosen task frame, with a task space
@@ -6,77 +6,41 @@ example-robot-data name), reduced to the joints that move a chosen task frame, w
 ``(q, dq)`` it gives the inertia matrix M, the Coriolis matrix C, the gravity torque G, the task
 Jacobian J, its time derivative J̇, forward kinematics and the kinematic Hessian ∂J/∂q.
 
-Everything else in elregion is a function of what this module returns.
+The robot layer (this module, :mod:`elregion.urdf` that reads the files and
+:mod:`elregion.task_space`) is the one place in elregion that calls Pinocchio; everything else
+is a function of what it returns.
 """
 
 from __future__ import annotations
 
-import contextlib
 import copy
 import os
-import tempfile
-import threading
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from elregion import urdf
 from elregion.exceptions import (
     FloatingBaseError,
     FrameNotFound,
     InvalidParameter,
-    MalformedURDF,
+    MasslessLink,
+    MimicJointError,
     NoActuatedJoints,
     UnknownRobot,
-    URDFNotFound,
 )
 from elregion.resources import bundled_robots
+from elregion.task_space import TaskSpace, axis_rows, default_frame, make_task_space
 
 __all__ = ["Robot", "TaskSpace", "Terms", "known_robot_names"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_TWIST_AXES = ("x", "y", "z", "rx", "ry", "rz")
-_ACTUATED_TYPES = ("revolute", "continuous", "prismatic")
-# Frames whose name says "end of the chain", in order of preference for the default task frame.
-_TOOL_HINTS = ("tool", "tcp", "ee", "end_effector", "flange", "hand", "gripper")
-
-
-@dataclass(frozen=True)
-class TaskSpace:
-    """The task coordinates controlled at the task frame.
-
-    Attributes:
-        kind: ``"position"`` (frame origin) or ``"pose"`` (origin and orientation).
-        axes: Names of the task coordinates, e.g. ``("x", "z")`` for a robot moving in the x-z
-            plane, or ``("x", "y", "z", "rx", "ry", "rz")`` for a full pose.
-        selection: Rows that map the frame's twist ``[v; L ω]`` (world-aligned, shape (6,)) to the
-            task velocity, shape (m, 6). Its rows are orthonormal.
-        length: Characteristic length L [m] that scales the angular rows of a pose task, so that
-            every task coordinate is in metres.
-    """
-
-    kind: str
-    axes: tuple[str, ...]
-    selection: np.ndarray
-    length: float
-
-    @property
-    def dim(self) -> int:
-        """Number of task coordinates m."""
-        return len(self.axes)
-
-    @property
-    def position_rows(self) -> np.ndarray:
-        """Boolean mask (m,) of the task rows that are translations."""
-        return np.abs(self.selection[:, :3]).sum(axis=1) > 0.5
-
-    @property
-    def position_axes(self) -> np.ndarray:
-        """Unit rows of the translation task axes in the world, shape (mp, 3): x_pos = S p."""
-        return self.selection[self.position_rows, :3]
+# Configurations at which M must be positive definite, and how close to singular it may be:
+# a link of 1e-6 kg at 0.1 m gives 1e-8 of a 1 kg·m² arm, a massless one 0 up to rounding.
+_INERTIA_SAMPLES = 4
+_INERTIA_RTOL = 1e-12
 
 
 class Terms(NamedTuple):
@@ -114,307 +78,6 @@ def known_robot_names() -> list[str]:
     return sorted(bundled_robots()) + sorted(ROBOTS)
 
 
-def _package_dirs(urdf_path: Path) -> list[str]:
-    """Folders in which ``package://NAME/...`` mesh paths are looked up."""
-    dirs = [str(p) for p in urdf_path.resolve().parents]
-    dirs += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
-    try:
-        from example_robot_data import getModelPath
-
-        erd = Path(
-            getModelPath("ur_description/urdf/ur5_robot.urdf")
-        )  # .../example-robot-data/robots
-        dirs.append(str(erd.resolve().parents[1]))
-    except Exception:  # example-robot-data is optional for user URDFs  # noqa: BLE001
-        pass
-    return dirs
-
-
-def _read_urdf(path: Path) -> tuple[str, ET.Element]:
-    """Read and check a URDF file; return its text (continuous joints made revolute) and root."""
-    if not path.exists():
-        raise URDFNotFound(f"URDF file not found: {path}")
-    if not path.is_file():
-        raise URDFNotFound(f"URDF path is not a file: {path}")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise URDFNotFound(f"cannot read URDF file {path}: {e}") from e
-    try:
-        root = ET.fromstring(text)
-    except ET.ParseError as e:
-        raise MalformedURDF(f"malformed XML in URDF file {path}: {e}") from e
-    if root.tag != "robot":
-        raise MalformedURDF(
-            f"{path} is XML but not a URDF: root element is <{root.tag}>, not <robot>"
-        )
-
-    joints = root.findall("joint")
-    for joint in joints:
-        kind = joint.get("type", "")
-        if kind in ("floating", "planar"):
-            raise FloatingBaseError(
-                f"URDF {path} has a {kind} joint {joint.get('name')!r}: elregion supports "
-                "fixed-base serial robots only (revolute, continuous, prismatic and fixed joints)"
-            )
-    actuated = [j for j in joints if j.get("type") in _ACTUATED_TYPES and j.find("mimic") is None]
-    if not actuated:
-        raise NoActuatedJoints(
-            f"URDF {path} has no actuated joint (revolute, continuous or prismatic); "
-            f"it has {len(joints)} joint(s)"
-        )
-
-    _check_structure(path, root)
-    _validate_with_yourdfpy(path, text)
-
-    changed = _rename_joints_named_like_links(root)
-
-    # Pinocchio represents a continuous joint by (cos, sin) with nq = 2 != nv; the controllers work
-    # on angles, so a continuous joint becomes a revolute joint with a one-turn range.
-    for joint in actuated:
-        if joint.get("type") == "continuous":
-            joint.set("type", "revolute")
-            limit = joint.find("limit")
-            if limit is None:
-                limit = ET.SubElement(joint, "limit")
-            limit.set("lower", repr(-np.pi))
-            limit.set("upper", repr(np.pi))
-            changed = True
-    if changed:
-        text = ET.tostring(root, encoding="unicode")
-    return text, root
-
-
-def _build_model(path: Path, text: str) -> pin.Model:
-    """Pinocchio's model of checked URDF text; urdfdom's complaints go into the error."""
-    with _captured_stderr() as parser_messages:
-        try:
-            return pin.buildModelFromXML(text)
-        except (RuntimeError, ValueError) as e:
-            error = e
-    said = " ".join(line for line in parser_messages()[:4] if not line.startswith("at line"))
-    raise MalformedURDF(f"Pinocchio cannot build a model from {path}: {error}"
-                        + (f" (urdfdom: {said})" if said else "")) from error
-
-
-_STDERR_LOCK = threading.Lock()
-
-
-@contextlib.contextmanager
-def _captured_stderr():
-    """Catch what C++ code (urdfdom) prints on file descriptor 2; yields a reader of its lines.
-
-    The command line promises one line on stderr for bad input: the parser's own lines go into
-    the error message instead.
-    """
-    lines: list[str] = []
-    # File descriptor 2 belongs to the whole process: redirect it from the main thread only,
-    # one capture at a time (other threads, e.g. Dask workers, parse with urdfdom's lines shown).
-    if threading.current_thread() is not threading.main_thread() or not _STDERR_LOCK.acquire(
-            blocking=False):
-        yield lambda: lines
-        return
-    try:
-        try:
-            saved = os.dup(2)
-        except OSError:  # no usable stderr: nothing to catch
-            yield lambda: lines
-            return
-        try:
-            sink = tempfile.TemporaryFile(mode="w+b")
-            os.dup2(sink.fileno(), 2)
-        except OSError:  # no temporary file: do without the capture
-            os.close(saved)
-            yield lambda: lines
-            return
-        try:
-            yield lambda: lines
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            sink.seek(0)
-            text = sink.read().decode("utf-8", "replace")
-            sink.close()
-            lines.extend(ln.strip() for ln in text.splitlines() if ln.strip())
-    finally:
-        _STDERR_LOCK.release()
-
-
-def _numbers(path: Path, elem: ET.Element | None, attr: str, count: int,
-             default: tuple[float, ...], what: str) -> np.ndarray:
-    """``count`` finite numbers from ``elem.get(attr)`` (``default`` if absent)."""
-    raw = None if elem is None else elem.get(attr)
-    if raw is None:
-        return np.asarray(default, dtype=float)
-    try:
-        values = np.array([float(v) for v in raw.split()])
-    except ValueError:
-        values = np.zeros(0)
-    if values.shape != (count,) or not np.all(np.isfinite(values)):
-        raise MalformedURDF(f"invalid URDF {path}: {what} {attr}={raw!r}: expected {count} "
-                            "finite number(s)")
-    return values
-
-
-def _check_structure(path: Path, root: ET.Element) -> None:
-    """Refuse, with the element named, what would make a wrong model or an unclear error later.
-
-    Names present and unique; every joint between two existing links, one parent per link and
-    one root (a tree); a finite non-zero axis and lower ≤ upper on each moving joint; finite
-    origins; masses ≥ 0 and positive semi-definite inertias.
-    """
-    if not root.get("name"):
-        raise MalformedURDF(f"invalid URDF {path}: <robot> has no name attribute")
-    links = root.findall("link")
-    names = [link.get("name") for link in links]
-    for kind, items in (("link", names), ("joint", [j.get("name") for j in root.findall("joint")])):
-        if any(not n for n in items):
-            raise MalformedURDF(f"invalid URDF {path}: a <{kind}> has no name attribute")
-        dup = sorted({str(n) for n in items if items.count(n) > 1})
-        if dup:
-            raise MalformedURDF(f"invalid URDF {path}: duplicate {kind} name(s) {dup}")
-    children: dict[str | None, str | None] = {}
-    for joint in root.findall("joint"):
-        jname = joint.get("name")
-        ends: dict[str, str | None] = {}
-        for end in ("parent", "child"):
-            element = joint.find(end)
-            ends[end] = None if element is None else element.get("link")
-            if ends[end] not in names:
-                raise MalformedURDF(f"invalid URDF {path}: joint {jname!r} has {end} link "
-                                    f"{ends[end]!r}, which is not a <link> of the file")
-        if ends["child"] in children:
-            raise MalformedURDF(f"invalid URDF {path}: link {ends['child']!r} is the child of two "
-                                f"joints ({children[ends['child']]!r}, {jname!r}): not a tree")
-        children[ends["child"]] = jname
-        _numbers(path, joint.find("origin"), "xyz", 3, (0, 0, 0), f"joint {jname!r} origin")
-        _numbers(path, joint.find("origin"), "rpy", 3, (0, 0, 0), f"joint {jname!r} origin")
-        if joint.get("type") not in _ACTUATED_TYPES:
-            continue
-        axis = _numbers(path, joint.find("axis"), "xyz", 3, (1, 0, 0), f"joint {jname!r} axis")
-        if np.linalg.norm(axis) < 1e-9:
-            raise MalformedURDF(f"invalid URDF {path}: joint {jname!r} has a zero axis")
-        limit = joint.find("limit")
-        for attr in ("effort", "velocity"):
-            value = _numbers(path, limit, attr, 1, (0.0,), f"joint {jname!r} limit")
-            if value[0] < 0:
-                raise MalformedURDF(f"invalid URDF {path}: joint {jname!r} has {attr} "
-                                    f"{value[0]:g} < 0")
-        if joint.get("type") != "continuous" and limit is not None:
-            lo = _numbers(path, limit, "lower", 1, (0.0,), f"joint {jname!r} limit")[0]
-            hi = _numbers(path, limit, "upper", 1, (0.0,), f"joint {jname!r} limit")[0]
-            if lo > hi:
-                raise MalformedURDF(f"invalid URDF {path}: joint {jname!r} has limits lower = "
-                                    f"{lo:g} > upper = {hi:g}")
-    roots = [n for n in names if n not in children]
-    if len(roots) != 1:
-        raise MalformedURDF(f"invalid URDF {path}: {len(roots)} root links {roots[:5]}; a serial "
-                            "robot has exactly one (the base)")
-    for link in links:
-        inertial = link.find("inertial")
-        if inertial is None:
-            continue
-        what = f"link {link.get('name')!r} inertial"
-        mass = _numbers(path, inertial.find("mass"), "value", 1, (0.0,), what + " mass")[0]
-        if mass < 0:
-            raise MalformedURDF(f"invalid URDF {path}: {what} has mass {mass:g} < 0 [kg]")
-        inertia_tag = inertial.find("inertia")
-        i = {a: _numbers(path, inertia_tag, a, 1, (0.0,), what)[0]
-             for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
-        inertia = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]],
-                            [i["ixz"], i["iyz"], i["izz"]]])
-        lowest = float(np.linalg.eigvalsh(inertia)[0])
-        # Exported URDFs carry rounding (TIAGo's antenna: −3.5e−8 kg·m²): refuse only what
-        # matters, a negative moment or a clearly indefinite inertia.
-        if lowest < -max(1e-2 * float(np.trace(inertia)), 1e-6) or np.any(np.diag(inertia) < 0):
-            raise MalformedURDF(f"invalid URDF {path}: {what} has an inertia that is not positive "
-                                f"semi-definite (smallest eigenvalue {lowest:.3g} [kg·m²])")
-        _numbers(path, inertial.find("origin"), "xyz", 3, (0, 0, 0), what + " origin")
-
-
-def _rename_joints_named_like_links(root: ET.Element) -> bool:
-    """Rename a joint called like a link to ``<name>_joint``; True if any was renamed.
-
-    Some URDFs (SO-100's ``gripper``) name a link and a joint alike. Pinocchio makes a frame of
-    each and then cannot look either up by name ("Several frames match the filter"), e.g. when
-    it locks that joint. The link keeps its name, since task frames are named by links.
-    """
-    links = {link.get("name") for link in root.findall("link")}
-    joints = {joint.get("name") for joint in root.findall("joint")}
-    renamed = {}
-    for joint in root.findall("joint"):
-        name = joint.get("name")
-        if name in links:
-            new = f"{name}_joint"
-            while new in links or new in joints:
-                new += "_"
-            joint.set("name", new)
-            joints.add(new)
-            renamed[name] = new
-    for mimic in root.iter("mimic"):
-        if mimic.get("joint") in renamed:
-            mimic.set("joint", renamed[mimic.get("joint")])
-    return bool(renamed)
-
-
-def _validate_with_yourdfpy(path: Path, text: str) -> None:
-    import io
-
-    import yourdfpy
-
-    try:
-        urdf = yourdfpy.URDF.load(
-            io.BytesIO(text.encode("utf-8")),
-            build_scene_graph=False,
-            load_meshes=False,
-            build_collision_scene_graph=False,
-            load_collision_meshes=False,
-            filename_handler=lambda fname: fname,
-        )
-    except Exception as e:  # yourdfpy raises many kinds of error on bad input  # noqa: BLE001
-        raise MalformedURDF(f"invalid URDF {path}: {type(e).__name__}: {e}") from e
-    if not urdf.validate(validation_fn=lambda errors: not errors):
-        first = "; ".join(str(err) for err in urdf.errors[:3])
-        raise MalformedURDF(f"invalid URDF {path}: {first}")
-
-
-def _axis_rows(selection: np.ndarray) -> np.ndarray | None:
-    """Indices of the twist rows a selection picks, if every row is a unit axis; else None."""
-    rows = []
-    for row in selection:
-        k = int(np.argmax(np.abs(row)))
-        if not (np.isclose(row[k], 1.0) and np.allclose(np.delete(row, k), 0.0)):
-            return None
-        rows.append(k)
-    return np.array(rows, dtype=np.intp)
-
-
-def _frame_depth(model: pin.Model, frame_id: int) -> int:
-    return len(model.supports[model.frames[frame_id].parentJoint])
-
-
-def _default_frame(model: pin.Model) -> str:
-    """The tool frame at the end of the deepest chain (preferring names such as tool0, tcp)."""
-    candidates = [
-        i
-        for i, f in enumerate(model.frames)
-        if f.type in (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT, pin.FrameType.OP_FRAME)
-        and f.parentJoint > 0
-    ]
-    if not candidates:
-        raise NoActuatedJoints("the model has no frame moved by a joint")
-    hinted = [i for i in candidates if any(h in model.frames[i].name.lower() for h in _TOOL_HINTS)]
-    for pool in (hinted, candidates):
-        body = [i for i in pool if model.frames[i].type != pin.FrameType.FIXED_JOINT]
-        pool = body or pool
-        if not pool:
-            continue
-        deepest = max(_frame_depth(model, i) for i in pool)
-        # Among the deepest, the last one declared is the furthest down the chain.
-        return model.frames[[i for i in pool if _frame_depth(model, i) == deepest][-1]].name
-    raise NoActuatedJoints("the model has no frame moved by a joint")  # pragma: no cover
-
-
 def _finite_range(lo: float, hi: float, revolute: bool) -> tuple[float, float]:
     """A finite sampling range inside [lo, hi] (one turn for revolute, ±1 m for prismatic)."""
     span = np.pi if revolute else 1.0
@@ -425,12 +88,21 @@ def _finite_range(lo: float, hi: float, revolute: bool) -> tuple[float, float]:
     return float(lo2), float(hi2)
 
 
+def _mimic_primaries(model: pin.Model) -> dict[int, int]:
+    """Each coupled mimic joint's id mapped to the id of the joint it follows."""
+    independent = {model.joints[j].idx_q: j for j in range(1, model.njoints)
+                   if model.joints[j].nq > 0}
+    return {j: independent[model.joints[j].idx_q] for j in range(1, model.njoints)
+            if model.joints[j].shortname() == "JointModelMimic"}
+
+
 class Robot:
     """A fixed-base serial robot with a task frame, backed by a Pinocchio model.
 
     Build one with :meth:`from_urdf` or :meth:`from_name`. Joints that do not move the task frame
     (a gripper's fingers, say) and the joints named in ``lock`` are locked at the reference
-    configuration, so ``n`` below is the number of joints that remain.
+    configuration, so ``n`` below is the number of joints that remain. A mimic joint follows
+    the joint it mimics: locking that joint holds both.
 
     Attributes:
         name: Robot name (URDF ``<robot name>`` or the example-robot-data name).
@@ -439,8 +111,10 @@ class Robot:
         task: The task space.
         joint_names: Names of the n joints, in Pinocchio's order.
         lower, upper: Joint position limits, shape (n,) [rad or m].
-        effort: Joint effort limits [N·m or N], shape (n,); ``inf`` where the URDF gives none.
-        velocity_limit: Joint velocity limits, shape (n,) [rad/s or m/s].
+        effort: Joint effort limits [N·m or N], shape (n,); ``inf`` where the URDF gives none
+            (or 0).
+        velocity_limit: Joint velocity limits, shape (n,) [rad/s or m/s]; ``inf`` where the
+            URDF gives none (or 0).
         q_home: Reference configuration, shape (n,): the SRDF's ``default`` posture for
             example-robot-data robots, else zero (moved inside the limits).
         mass_scale: Factor applied to every link's mass and inertia (1 for the true model).
@@ -460,7 +134,17 @@ class Robot:
         q_reference: np.ndarray | None = None,
         length: float | None = None,
         package_dirs: list[str] | None = None,
+        uncoupled_mimics: dict[str, str] | None = None,
     ) -> None:
+        """Reduce ``full_model`` to the joints that move ``frame``; see :meth:`from_urdf`.
+
+        ``uncoupled_mimics`` maps the joints the URDF declares mimic but ``full_model`` moves on
+        their own to why (:func:`elregion.urdf.build_document_model`): they may be held, not
+        controlled.
+
+        Raises:
+            FrameNotFound, InvalidParameter, NoActuatedJoints, MimicJointError, MasslessLink.
+        """
         self.name = name
         self.urdf_path = urdf_path
         self._urdf_text = urdf_text
@@ -469,30 +153,21 @@ class Robot:
         self.mass_scale = 1.0
 
         frames = [f.name for f in full_model.frames]
-        frame = frame or _default_frame(full_model)
+        frame = frame or default_frame(full_model)
         if not full_model.existFrame(frame):
             raise FrameNotFound(frame, frames)
-        frame_parent = full_model.frames[full_model.getFrameId(frame)].parentJoint
-
-        joint_names = list(full_model.names)[1:]
-        unknown = [j for j in lock if j not in joint_names]
-        if unknown:
-            raise InvalidParameter("lock", unknown, f"joint names among {joint_names}")
-        support = set(full_model.supports[frame_parent])
-        lock_ids = [
-            jid
-            for jid in range(1, full_model.njoints)
-            if jid not in support or full_model.names[jid] in lock
-        ]
         q_ref = np.asarray(
             q_reference if q_reference is not None else pin.neutral(full_model), dtype=float
         )
+        if q_ref.shape != (full_model.nq,):
+            raise InvalidParameter("q_reference", q_ref.tolist(), f"{full_model.nq} values, one "
+                                   "per joint of the full model (mimic joints excepted)")
         q_ref = np.clip(q_ref, full_model.lowerPositionLimit, full_model.upperPositionLimit)
-        self._lock_ids = lock_ids
+        self._lock_ids = self._locked_joints(frame, lock, uncoupled_mimics or {})
         self._q_reference_full = q_ref
         model = (
-            pin.buildReducedModel(full_model, lock_ids, q_ref)
-            if lock_ids
+            pin.buildReducedModel(full_model, self._lock_ids, q_ref)
+            if self._lock_ids
             else pin.Model(full_model)
         )
         if model.nv == 0:
@@ -511,9 +186,9 @@ class Robot:
         self.n = model.nv
         self.lower = model.lowerPositionLimit.copy()
         self.upper = model.upperPositionLimit.copy()
-        effort = model.effortLimit.copy()
+        effort, velocity = model.effortLimit.copy(), model.velocityLimit.copy()
         self.effort = np.where(effort > 0, effort, np.inf)
-        self.velocity_limit = model.velocityLimit.copy()
+        self.velocity_limit = np.where(velocity > 0, velocity, np.inf)
         self.revolute = np.array(
             [model.joints[j].shortname().startswith("JointModelR") for j in range(1, model.njoints)]
         )
@@ -534,17 +209,83 @@ class Robot:
                 )
             )
         )
+        self._tril = np.tril_indices(self.n, -1)
+        self._check_inertia()
         self.task = self._make_task(task, length)
         self._scaled_selection = self.task.selection @ np.diag(
             [1.0, 1.0, 1.0, self.task.length, self.task.length, self.task.length]
         )
         self._position_selection = self.task.selection[:, :3]
-        self._fast_rows = _axis_rows(self.task.selection)
+        self._fast_rows = axis_rows(self.task.selection)
         self._row_scale = np.where(np.arange(6) >= 3, self.task.length, 1.0)[
             self._fast_rows if self._fast_rows is not None else slice(0, 0)
         ][:, None]
-        self._tril = np.tril_indices(self.n, -1)
         self._visual_model: pin.GeometryModel | None = None
+
+    def _locked_joints(self, frame: str, lock: tuple[str, ...] | list[str],
+                       uncoupled_mimics: dict[str, str]) -> list[int]:
+        """Ids of the full model's joints to lock: off the frame's chain, asked, or following one.
+
+        Raises:
+            InvalidParameter: ``lock`` names a joint that does not exist.
+            MimicJointError: A mimic joint would remain among the controlled joints.
+        """
+        full = self._full_model
+        joint_names = list(full.names)[1:]
+        unknown = [j for j in lock if j not in joint_names]
+        if unknown:
+            raise InvalidParameter("lock", unknown, f"joint names among {joint_names}")
+        support = set(full.supports[full.frames[full.getFrameId(frame)].parentJoint])
+        locked = {jid for jid in range(1, full.njoints)
+                  if jid not in support or full.names[jid] in lock}
+        primaries = _mimic_primaries(full)
+        # A mimic joint follows a held joint: it is held too (Pinocchio cannot reduce otherwise).
+        locked |= {m for m, p in primaries.items() if p in locked}
+        for jid in range(1, full.njoints):
+            name = full.names[jid]
+            if jid in locked or (jid not in primaries and name not in uncoupled_mimics):
+                continue
+            if jid in primaries:
+                jm, followed = full.joints[jid].extract(), full.names[primaries[jid]]
+                why = (f"mimics {followed!r} (q = {jm.scaling:g}·q_{followed} + {jm.offset:g}); "
+                       "elregion's simulation and singularity analysis need the forward "
+                       "dynamics (ABA) and kinematic Hessian, which Pinocchio does not compute "
+                       "for mimic joints, and its Coriolis matrix and J̇ for them are not those "
+                       f"of the coupled joints; lock {followed!r} to hold both")
+            else:
+                why = f"{uncoupled_mimics[name]}; lock it to hold it"
+            raise MimicJointError(f"mimic joint {name!r} moves frame {frame!r} and cannot be "
+                                  f"controlled: it {why}, choose a frame it does not move, or "
+                                  "remove its <mimic> to control it as an independent joint")
+        return sorted(locked)
+
+    def _check_inertia(self) -> None:
+        """Refuse a model whose inertia matrix M is singular at every sample configuration.
+
+        A moving link that carries no mass or inertia (and nothing beyond it that has) gives
+        its joint a zero row of M: the forward dynamics divide by zero.
+
+        Raises:
+            MasslessLink: Naming the joint and the link it moves.
+        """
+        rng = np.random.default_rng(2024)
+        lowest, vector = np.inf, None
+        for q in rng.uniform(self.sample_lower, self.sample_upper,
+                             size=(_INERTIA_SAMPLES, self.n)):
+            values, vectors = np.linalg.eigh(self.mass_matrix(q))
+            if values[0] > _INERTIA_RTOL * max(values[-1], np.finfo(float).tiny):
+                return  # positive definite here: not structurally singular
+            lowest, vector = min(lowest, values[0]), vectors[:, 0]
+        k = int(np.argmax(np.abs(vector)))
+        joint = self.joint_names[k]
+        link = next(f.name for f in self.model.frames
+                    if f.type == pin.FrameType.BODY and f.parentJoint == k + 1)
+        raise MasslessLink(
+            f"link {link!r} and the links it carries have no mass or inertia that joint "
+            f"{joint!r} moves: the inertia matrix M is singular (smallest eigenvalue "
+            f"{lowest:.1e} at {_INERTIA_SAMPLES} random configurations); give {link!r} an "
+            f"<inertial> with a mass > 0 (even 1e-6 kg), or lock {joint!r}",
+            link=link, joint=joint)
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -557,39 +298,38 @@ class Robot:
         lock: tuple[str, ...] | list[str] = (),
         length: float | None = None,
         q_reference: np.ndarray | None = None,
+        validate: str = "basic",
     ) -> Robot:
         """Load a fixed-base robot from a URDF file.
 
         Args:
-            path: URDF file. ``package://`` mesh paths are looked up in the file's parent folders,
-                ``ROS_PACKAGE_PATH`` and example-robot-data.
+            path: URDF file (a path: URDF text is refused). ``package://`` mesh paths are looked
+                up in the file's parent folders, ``ROS_PACKAGE_PATH`` and example-robot-data.
             frame: Task frame name; default: the tool frame at the end of the deepest chain.
             task: ``"position"`` or ``"pose"``; default: pose for robots with 6 or more joints
                 moving the frame, position otherwise.
             lock: Further joint names to lock at the reference configuration.
             length: Characteristic length L [m] for the angular rows of a pose task; default:
                 half the largest distance of the frame from the base over random configurations.
-            q_reference: Full-model configuration at which locked joints are held, shape (nq,).
+            q_reference: Full-model configuration at which locked joints are held, shape (nq,)
+                (coupled mimic joints have no entry).
+            validate: ``"basic"``: elregion's and urdfdom's checks; ``"full"``: also yourdfpy's
+                (imports yourdfpy and trimesh, about a second).
 
         Raises:
-            URDFNotFound, MalformedURDF, FloatingBaseError, NoActuatedJoints, FrameNotFound,
-            InvalidParameter.
+            URDFNotFound, URDFTooLarge, MalformedURDF, FloatingBaseError, NoActuatedJoints,
+            FrameNotFound, MimicJointError, MasslessLink, InvalidParameter.
         """
-        path = Path(path)
-        text, root = _read_urdf(path)
-        full = _build_model(path, text)
-        return cls(
-            full_model=full,
-            urdf_text=text,
-            urdf_path=path,
-            name=root.get("name") or path.stem,
-            frame=frame,
-            task=task,
-            lock=lock,
-            q_reference=q_reference,
-            length=length,
-            package_dirs=_package_dirs(path),
-        )
+        doc = urdf.read_urdf(path, validate=validate)
+        return cls._from_document(doc, *urdf.build_document_model(doc), frame=frame, task=task,
+                                  lock=lock, length=length, q_reference=q_reference)
+
+    @classmethod
+    def _from_document(cls, doc: urdf.URDFDocument, full: pin.Model,
+                       uncoupled_mimics: dict[str, str], **options) -> Robot:
+        return cls(full_model=full, urdf_text=doc.text, urdf_path=doc.path, name=doc.name,
+                   package_dirs=urdf.package_dirs(doc.path), uncoupled_mimics=uncoupled_mimics,
+                   **options)
 
     @classmethod
     def from_name(
@@ -630,12 +370,11 @@ class Robot:
             raise UnknownRobot(name, known_robot_names())
         rel = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
         model_dir = getModelPath(rel)
-        path = Path(model_dir) / rel
+        doc = urdf.read_urdf(Path(model_dir) / rel)
+        full, uncoupled = urdf.build_document_model(doc)
         q_ref = None
         if loader.srdf_filename:
             srdf = Path(model_dir) / loader.path / loader.srdf_subpath / loader.srdf_filename
-            text, _ = _read_urdf(path)
-            full = _build_model(path, text)
             try:
                 pin.loadReferenceConfigurations(full, str(srdf), False)
                 refs = full.referenceConfigurations
@@ -646,9 +385,8 @@ class Robot:
                     q_ref = np.array(refs["half_sitting"])
             except RuntimeError:  # an SRDF without reference postures
                 q_ref = None
-        robot = cls.from_urdf(
-            path, frame=frame, task=task, lock=lock, length=length, q_reference=q_ref
-        )
+        robot = cls._from_document(doc, full, uncoupled, frame=frame, task=task, lock=lock,
+                                   length=length, q_reference=q_ref)
         robot.name = name
         if q_ref is not None:
             robot.q_home = np.clip(robot.q_home, robot.lower, robot.upper)
@@ -673,45 +411,15 @@ class Robot:
         return other
 
     def _make_task(self, task: str | None, length: float | None) -> TaskSpace:
-        if task is None:
-            task = "pose" if self.n >= 6 else "position"
-        if task not in ("position", "pose"):
-            raise InvalidParameter("task", task, "'position' or 'pose'")
+        """The task space from the frame Jacobians at 32 random configurations."""
         rng = np.random.default_rng(12345)
-        samples = rng.uniform(self.sample_lower, self.sample_upper, size=(32, self.n))
         jacobians, reach = [], 0.0
-        base = np.zeros(3)
-        for q in samples:
+        for q in rng.uniform(self.sample_lower, self.sample_upper, size=(32, self.n)):
             pin.computeJointJacobians(self.model, self.data, q)
             pin.updateFramePlacement(self.model, self.data, self.frame_id)
             jacobians.append(self._frame_jacobian())
-            reach = max(
-                reach, float(np.linalg.norm(self.data.oMf[self.frame_id].translation - base))
-            )
-        if length is None:
-            length = max(0.5 * reach, 0.1)
-        elif not np.isfinite(length) or length <= 0:
-            raise InvalidParameter("length", length, "a characteristic length > 0 [m]")
-        rows = 3 if task == "position" else 6
-        scale = np.diag([1.0, 1.0, 1.0, length, length, length])[:rows, :6]
-        stacked = np.hstack([scale @ J for J in jacobians])  # (rows, 32 n)
-        u, s, _ = np.linalg.svd(stacked, full_matrices=True)
-        tol = 1e-9 * max(s[0], 1e-12)
-        rank = int(np.sum(s > tol))
-        if rank == 0:
-            raise NoActuatedJoints(f"no joint moves frame {self.frame!r}")
-        null = u[:, rank:]  # task directions the frame never moves along
-        axis_null = [int(np.argmax(np.abs(c))) for c in null.T]
-        if all(np.isclose(np.abs(c[k]), 1.0, atol=1e-8) for c, k in zip(null.T, axis_null)):
-            keep = [k for k in range(rows) if k not in axis_null]
-            selection = np.eye(6)[keep]
-            axes = tuple(_TWIST_AXES[k] for k in keep)
-        else:
-            basis = u[:, :rank].T  # orthonormal rows spanning the motion
-            selection = np.zeros((rank, 6))
-            selection[:, :rows] = basis
-            axes = tuple(f"u{k + 1}" for k in range(rank))
-        return TaskSpace(kind=task, axes=axes, selection=selection, length=float(length))
+            reach = max(reach, float(np.linalg.norm(self.data.oMf[self.frame_id].translation)))
+        return make_task_space(task, length, self.n, self.frame, jacobians, reach)
 
     # ------------------------------------------------------------------ queries
     def __repr__(self) -> str:
@@ -918,21 +626,12 @@ class Robot:
         """Visual geometry of the reduced model (meshes resolved through ``package://`` dirs).
 
         Raises:
-            MalformedURDF: A mesh file cannot be found or read.
+            MalformedURDF: A mesh file is missing, not a regular file or cannot be loaded (one
+                line; the loader's own lines on stderr are caught into it).
         """
         if self._visual_model is None:
-            try:
-                geom = pin.buildGeomFromUrdfString(
-                    self._full_model,
-                    self._urdf_text,
-                    pin.GeometryType.VISUAL,
-                    package_dirs=self._package_dirs,
-                )
-            except (RuntimeError, ValueError) as e:  # a mesh file that is not there
-                raise MalformedURDF(
-                    f"cannot load the visual geometry of {self.urdf_path}: {e} (looked in "
-                    f"{', '.join(self._package_dirs) or 'no package folders'})"
-                ) from e
+            geom = urdf.build_visual_model(self._full_model, self._urdf_text, self.urdf_path,
+                                           self._package_dirs)
             if self._lock_ids:
                 _, geoms = pin.buildReducedModel(
                     self._full_model, [geom], self._lock_ids, self._q_reference_full

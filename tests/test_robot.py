@@ -1,4 +1,7 @@
-"""Robot layer: the paper's kinematics, Pinocchio's dynamics identities, derivatives, bad URDFs."""
+"""Robot layer: the paper's kinematics, Pinocchio's dynamics identities, derivatives, task spaces.
+
+Reading and checking URDF files is tested in test_urdf.py.
+"""
 
 from __future__ import annotations
 
@@ -215,53 +218,7 @@ def test_check_configuration(exo: Robot) -> None:
         exo.check_configuration([0.1, float("nan")])
 
 
-# ----------------------------------------------------------------------------- bad URDFs
-def test_missing_urdf(tmp_path) -> None:
-    with pytest.raises(elregion.URDFNotFound, match="not found") as info:
-        Robot.from_urdf(tmp_path / "nope.urdf")
-    assert isinstance(info.value, FileNotFoundError)
-
-
-def test_urdf_path_is_a_folder(tmp_path) -> None:
-    with pytest.raises(elregion.URDFNotFound, match="not a file"):
-        Robot.from_urdf(tmp_path)
-
-
-def test_malformed_xml(write_urdf) -> None:
-    path = write_urdf("<robot name='x'><link name='a'></robot>")
-    with pytest.raises(elregion.MalformedURDF, match="malformed XML"):
-        Robot.from_urdf(path)
-
-
-def test_xml_that_is_not_urdf(write_urdf) -> None:
-    with pytest.raises(elregion.MalformedURDF, match="not a URDF"):
-        Robot.from_urdf(write_urdf("<sdf version='1.6'/>"))
-
-
-def test_invalid_urdf_structure(write_urdf) -> None:
-    text = planar_urdf([0.3, 0.2]).replace('<parent link="l1"/>', '<parent link="missing_link"/>')
-    with pytest.raises(elregion.MalformedURDF):
-        Robot.from_urdf(write_urdf(text))
-
-
-def test_floating_joint_is_refused(write_urdf) -> None:
-    text = planar_urdf([0.3, 0.2]).replace('name="j1" type="revolute"', 'name="j1" type="floating"')
-    with pytest.raises(elregion.FloatingBaseError, match="floating joint 'j1'"):
-        Robot.from_urdf(write_urdf(text))
-
-
-def test_no_actuated_joints(write_urdf) -> None:
-    text = planar_urdf([0.3, 0.2]).replace('type="revolute"', 'type="fixed"')
-    with pytest.raises(elregion.NoActuatedJoints, match="no actuated joint"):
-        Robot.from_urdf(write_urdf(text))
-
-
-def test_continuous_joints_become_revolute(write_urdf) -> None:
-    robot = Robot.from_urdf(write_urdf(planar_urdf([0.3, 0.2], joint_type="continuous")))
-    assert robot.n == 2 and robot.model.nq == 2
-    np.testing.assert_allclose(robot.upper, [np.pi, np.pi])
-
-
+# ----------------------------------------------------------------------------- unseen arms
 def test_unseen_planar_arm_finds_its_plane(write_urdf) -> None:
     robot = Robot.from_urdf(write_urdf(planar_urdf([0.4, 0.3, 0.2], offsets=[0.2, -0.3, 0.1])))
     assert robot.task.axes == ("x", "y")  # joints about z: the arm moves in the x-y plane
@@ -278,72 +235,8 @@ def test_tilted_plane_gets_its_own_axes(write_urdf) -> None:
     np.testing.assert_allclose(S @ np.array([0, 0.6, 0.8]), 0, atol=1e-9)
 
 
-def test_package_uris_are_resolved(tmp_path) -> None:
-    # A URDF inside <pkg>/urdf/ that references package://<pkg>/meshes/...: resolved via parents.
-    import shutil
-
-    from example_robot_data import getModelPath
-
-    src = getModelPath("ur_description/urdf/ur5_robot.urdf")
-    pkg = tmp_path / "example-robot-data" / "robots" / "ur_description"
-    shutil.copytree(f"{src}/ur_description/meshes/ur5/visual", pkg / "meshes" / "ur5" / "visual")
-    (pkg / "urdf").mkdir(parents=True)
-    shutil.copy(f"{src}/ur_description/urdf/ur5_robot.urdf", pkg / "urdf" / "ur5.urdf")
-    robot = Robot.from_urdf(pkg / "urdf" / "ur5.urdf", task="position")
-    visual = robot.visual_model()
-    assert visual.ngeoms > 0
-    mesh_paths = [g.meshPath for g in visual.geometryObjects]
-    assert mesh_paths and all(p.startswith(str(tmp_path)) for p in mesh_paths)
-
-
-# ----------------------------------------------------------------------------- more bad URDFs
+# ----------------------------------------------------------------------------- one-joint robots
 _INERTIA = '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
-
-
-@pytest.mark.parametrize(
-    ("old", "new", "message"),
-    [
-        ('<mass value="1', '<mass value="nan', "finite number"),
-        ('<mass value="1', '<mass value="-1', "mass -1 < 0"),
-        ('name="j2" type="revolute"', 'name="j1" type="revolute"', "duplicate joint"),
-        ('<child link="l2"/>', '<child link="nowhere"/>', "not a <link>"),
-        ('<robot name="planar">', "<robot>", "no name"),
-        ('ixx="', 'ixx="-', "not positive semi-definite"),
-    ],
-)
-def test_structural_errors_name_the_element(write_urdf, old, new, message) -> None:
-    text = planar_urdf([0.3, 0.2])
-    assert old in text
-    with pytest.raises(elregion.MalformedURDF, match=message):
-        Robot.from_urdf(write_urdf(text.replace(old, new, 1)))
-
-
-def test_zero_axis_and_inverted_limits_are_refused(write_urdf) -> None:
-    with pytest.raises(elregion.MalformedURDF, match="zero axis"):
-        Robot.from_urdf(write_urdf(planar_urdf([0.3, 0.2], axis="0 0 0")))
-    text = planar_urdf([0.3, 0.2]).replace(f'lower="{-np.pi}" upper="{np.pi}"',
-                                           f'lower="{np.pi}" upper="{-np.pi}"', 1)
-    with pytest.raises(elregion.MalformedURDF, match="lower = .* > upper"):
-        Robot.from_urdf(write_urdf(text))
-
-
-def test_parser_messages_go_into_the_error_not_stderr(tmp_path, capfd) -> None:
-    # urdfdom prints its complaints on file descriptor 2 (a limit without effort, as in
-    # example-robot-data's bravo7); they belong in the one-line error.
-    from elregion.robot import _build_model
-
-    text = planar_urdf([0.3, 0.2]).replace(' effort="50"', "", 1)
-    with pytest.raises(elregion.MalformedURDF, match="urdfdom: .*effort"):
-        _build_model(tmp_path / "robot.urdf", text)
-    assert capfd.readouterr().err == ""
-
-
-def test_joint_named_like_a_link_is_renamed(write_urdf) -> None:
-    # SO-100 calls a link and a joint "gripper"; Pinocchio cannot look up either by name.
-    text = planar_urdf([0.3, 0.2]).replace('name="j2"', 'name="l2"')
-    robot = Robot.from_urdf(write_urdf(text))
-    assert robot.joint_names == ["j1", "l2_joint"]
-    assert "l2" in robot.frames
 
 
 def test_one_joint_robots(write_urdf) -> None:
@@ -367,25 +260,3 @@ def test_one_joint_robots(write_urdf) -> None:
         find_singular_sets(pendulum)
 
 
-def test_loading_in_threads_leaves_stderr_alone() -> None:
-    # The urdfdom capture redirects fd 2, which the whole process shares: only the main thread
-    # may do it, so threads (Dask workers, notebooks) loading robots cannot swap stderr away.
-    # In a child process, since pytest's own capture of fd 2 hides the swap.
-    import subprocess
-    import sys
-
-    code = (
-        "import os\n"
-        "from concurrent.futures import ThreadPoolExecutor\n"
-        "from elregion.robot import Robot\n"
-        "before = os.fstat(2)\n"
-        "with ThreadPoolExecutor(4) as pool:\n"
-        "    robots = list(pool.map(lambda _: Robot.from_name('ur5'), range(40)))\n"
-        "after = os.fstat(2)\n"
-        "assert all(r.n == 6 for r in robots)\n"
-        "print((after.st_dev, after.st_ino) == (before.st_dev, before.st_ino))\n"
-    )
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=300, cwd=EXO_URDF.parents[2])
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip() == "True"

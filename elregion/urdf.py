@@ -1,0 +1,683 @@
+"""Reading and checking URDF files: the robot layer's door to the file system.
+
+:func:`read_urdf` reads a file within the size limits below, decodes it as its XML declaration or
+byte-order mark says, parses it and checks its structure, so that what is wrong is named here
+and not by a C++ parser later. It rewrites what Pinocchio would model differently from what
+elregion needs (continuous joints, joints named like links, mimic joints Pinocchio cannot
+couple). :func:`build_model` makes the Pinocchio model, urdfdom's complaints caught into the
+error message; :func:`build_visual_model` loads the meshes, refusing special files first.
+
+The default checks need neither yourdfpy nor trimesh (most of a load's time when imported);
+``validate="full"`` adds yourdfpy's validation.
+
+Limits, checked before Pinocchio sees the file (module constants; assign to raise them):
+    MAX_URDF_BYTES: Largest file read, 32 MiB (example-robot-data's largest URDF is 0.2 MB).
+    MAX_LINKS: Most ``<link>`` elements, 1000. urdfdom walks the tree recursively: a chain of
+        a few thousand links overflows its stack and kills the process.
+    MAX_JOINTS: Most moving joints on one chain from the base, 64 (humanoids have ~40 joints
+        in all, arms 6–7 on a chain). Pinocchio's data grow as n³ (a 1000-joint chain needs
+        tens of GB) and the singularity analysis much faster than n.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import re
+import stat
+import tempfile
+import threading
+import xml.etree.ElementTree as ET
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from elregion.exceptions import (
+    FloatingBaseError,
+    InvalidParameter,
+    MalformedURDF,
+    NoActuatedJoints,
+    URDFNotFound,
+    URDFTooLarge,
+)
+
+__all__ = ["MAX_JOINTS", "MAX_LINKS", "MAX_URDF_BYTES", "VALIDATIONS", "URDFDocument",
+           "build_model", "build_visual_model", "package_dirs", "read_urdf",
+           "validate_with_yourdfpy"]
+
+MAX_URDF_BYTES = 32 * 2**20
+MAX_LINKS = 1000
+MAX_JOINTS = 64
+VALIDATIONS = ("basic", "full")
+
+MOVING_TYPES = ("revolute", "continuous", "prismatic")
+_JOINT_TYPES = (*MOVING_TYPES, "fixed", "floating", "planar")
+_SHAPES = {"box": (("size", 3),), "cylinder": (("radius", 1), ("length", 1)),
+           "sphere": (("radius", 1),), "mesh": ()}
+# A URDF nests six deep (robot/link/visual/geometry/mesh); deeper is not a robot, and
+# ElementTree's serialisation recurses once per level.
+_MAX_DEPTH = 64
+
+
+@dataclass(frozen=True)
+class URDFDocument:
+    """A checked URDF, rewritten for Pinocchio.
+
+    Attributes:
+        path: The file it was read from.
+        name: The ``<robot name>``.
+        text: XML for Pinocchio: no comments, no declaration; continuous joints made revolute
+            with a one-turn range, joints named like a link renamed ``<name>_joint``.
+        mimics: Mimic joints Pinocchio is asked to couple, mapped to the joint they follow.
+        uncoupled_mimics: Mimic joints modelled as independent joints, mapped to the reason
+            (e.g. the joint they name does not exist). They may be held, not controlled.
+    """
+
+    path: Path
+    name: str
+    text: str
+    mimics: dict[str, str] = field(default_factory=dict)
+    uncoupled_mimics: dict[str, str] = field(default_factory=dict)
+
+
+def read_urdf(path: str | os.PathLike[str], *, validate: str = "basic") -> URDFDocument:
+    """Read, decode, parse and check a URDF file.
+
+    Args:
+        path: The URDF file.
+        validate: ``"basic"``: elregion's structural checks (Pinocchio's urdfdom parser checks
+            the rest when the model is built); ``"full"``: also yourdfpy's validation (slower:
+            it imports trimesh).
+
+    Raises:
+        InvalidParameter: ``path`` is not a path (e.g. URDF text), or ``validate`` is unknown.
+        URDFNotFound: The file does not exist, is not a regular file or cannot be read.
+        URDFTooLarge: The file exceeds MAX_URDF_BYTES, MAX_LINKS or MAX_JOINTS.
+        MalformedURDF: Not XML, not a URDF, or an element is invalid (the message names it).
+        FloatingBaseError, NoActuatedJoints: Not a fixed-base robot with a moving joint.
+    """
+    if validate not in VALIDATIONS:
+        raise InvalidParameter("validate", validate, "'basic' (elregion's and urdfdom's "
+                               "checks) or 'full' (also yourdfpy's)")
+    path = _as_path(path)
+    root = _parse(path, _read_bytes(path))
+    _check_size(path, root)
+    _check_kinds(path, root)
+    check_structure(path, root)
+    if validate == "full":
+        validate_with_yourdfpy(path, ET.tostring(root, encoding="unicode"))
+    _rename_joints_named_like_links(root)
+    mimics, uncoupled = _sort_mimics(root)
+    _make_continuous_revolute(root)
+    return URDFDocument(path=path, name=str(root.get("name")),
+                        text=ET.tostring(root, encoding="unicode"), mimics=mimics,
+                        uncoupled_mimics=uncoupled)
+
+
+def _as_path(path: object) -> Path:
+    """``path`` as a Path; URDF text or a non-path is refused with what to pass instead."""
+    text = os.fspath(path) if isinstance(path, (str, os.PathLike)) else None
+    if not isinstance(text, str):
+        raise InvalidParameter("URDF path", path, "the path of a URDF file (str or os.PathLike)")
+    if text.lstrip().startswith("<"):
+        shown = " ".join(text.split())
+        raise InvalidParameter("URDF path", shown[:40] + ("..." if len(shown) > 40 else ""),
+                               "the path of a URDF file, not URDF text: pass a path (write the "
+                               "text to a .urdf file first)")
+    if "\0" in text:
+        raise InvalidParameter("URDF path", text, "a path without NUL characters")
+    return Path(text)
+
+
+def _read_bytes(path: Path) -> bytes:
+    """The bytes of a regular file of at most MAX_URDF_BYTES."""
+    try:
+        info = path.stat()
+    except (FileNotFoundError, NotADirectoryError):
+        raise URDFNotFound(f"URDF file not found: {path}") from None
+    except OSError as e:
+        if e.errno == errno.ENAMETOOLONG:
+            longest = max((len(p) for p in path.parts), default=0)
+            raise URDFNotFound(f"URDF path is too long for the file system ({len(str(path))} "
+                               f"characters, the longest name {longest}; names are limited to "
+                               f"255 bytes, paths to 4096): {path}") from None
+        raise URDFNotFound(f"cannot read URDF file {path}: {e.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise URDFNotFound(f"URDF path is not a file but a {_file_kind(info.st_mode)}: {path}")
+    if info.st_size > MAX_URDF_BYTES:
+        raise URDFTooLarge(f"URDF file {path} has {info.st_size} bytes, more than "
+                           f"MAX_URDF_BYTES = {MAX_URDF_BYTES} (elregion.urdf.MAX_URDF_BYTES)")
+    try:
+        with path.open("rb") as f:
+            data = f.read(MAX_URDF_BYTES + 1)  # the file may have grown since the stat
+    except OSError as e:
+        raise URDFNotFound(f"cannot read URDF file {path}: {e.strerror}") from None
+    if len(data) > MAX_URDF_BYTES:
+        raise URDFTooLarge(f"URDF file {path} has more than MAX_URDF_BYTES = {MAX_URDF_BYTES} "
+                           "bytes (elregion.urdf.MAX_URDF_BYTES)")
+    return data
+
+
+def _file_kind(mode: int) -> str:
+    kinds = ((stat.S_ISDIR, "folder"), (stat.S_ISCHR, "character device"),
+             (stat.S_ISBLK, "block device"), (stat.S_ISFIFO, "FIFO (named pipe)"),
+             (stat.S_ISSOCK, "socket"))
+    return next((name for test, name in kinds if test(mode)), "special file")
+
+
+def _parse(path: Path, data: bytes) -> ET.Element:
+    """The root ``<robot>`` of the XML bytes, decoded as their declaration or BOM says."""
+    try:
+        root = ET.fromstring(data)  # expat reads the declared encoding, UTF-16 by its BOM
+    except ET.ParseError as e:
+        raise MalformedURDF(f"malformed XML in URDF file {path}: {e}{_encoding_hint(data)}") from e
+    except LookupError as e:  # encoding="..." that Python does not know
+        raise MalformedURDF(f"malformed XML in URDF file {path}: {e}; declare UTF-8, UTF-16 or "
+                            "ISO-8859-1, or save the file as UTF-8") from e
+    if root.tag != "robot":
+        raise MalformedURDF(
+            f"{path} is XML but not a URDF: root element is <{root.tag}>, not <robot>"
+        )
+    stack = [(root, 1)]
+    while stack:
+        element, depth = stack.pop()
+        if depth > _MAX_DEPTH:
+            raise MalformedURDF(f"invalid URDF {path}: <{element.tag}> is nested {depth} "
+                                f"elements deep; a URDF needs fewer than {_MAX_DEPTH}")
+        stack.extend((child, depth + 1) for child in element)
+    return root
+
+
+def _encoding_hint(data: bytes) -> str:
+    """Why undeclared non-UTF-8 bytes do not parse, if that is the reason."""
+    if data.startswith((b"\xef\xbb\xbf", b"\xff\xfe", b"\xfe\xff")) or re.match(
+            rb"\s*<\?xml[^>]*encoding", data):
+        return ""
+    try:
+        data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        return (f" (byte 0x{data[e.start]:02x} at offset {e.start} is not UTF-8 and the file "
+                "declares no encoding: add <?xml version=\"1.0\" encoding=\"ISO-8859-1\"?> or "
+                "the encoding it is in, or save it as UTF-8)")
+    return ""
+
+
+def _check_size(path: Path, root: ET.Element) -> None:
+    """MAX_LINKS and MAX_JOINTS, before any quadratic or recursive work on the tree."""
+    links, joints = root.findall("link"), root.findall("joint")
+    if len(links) > MAX_LINKS or len(joints) > MAX_LINKS:
+        raise URDFTooLarge(f"URDF {path} has {len(links)} links and {len(joints)} joints, more "
+                           f"than MAX_LINKS = {MAX_LINKS} (elregion.urdf.MAX_LINKS)")
+    parent_of = {}
+    for joint in joints:
+        child, parent = joint.find("child"), joint.find("parent")
+        if child is not None and parent is not None:
+            parent_of.setdefault(child.get("link"), (parent.get("link"), joint.get("type")))
+    depth: dict[str | None, int] = {}
+    for link in parent_of:  # moving joints from the base to each link, memoised
+        trail, node = [], link
+        while node in parent_of and node not in depth and len(trail) <= len(parent_of):
+            trail.append(node)
+            node = parent_of[node][0]
+        below = depth.get(node, 0)
+        for node in reversed(trail):
+            below += parent_of[node][1] in MOVING_TYPES
+            depth[node] = below
+    deepest = max(depth, key=depth.__getitem__, default=None)
+    if deepest is not None and depth[deepest] > MAX_JOINTS:
+        raise URDFTooLarge(f"URDF {path} has {depth[deepest]} moving joints between the base "
+                           f"and link {deepest!r}, more than MAX_JOINTS = {MAX_JOINTS} "
+                           "(elregion.urdf.MAX_JOINTS)")
+
+
+def _check_kinds(path: Path, root: ET.Element) -> None:
+    joints = root.findall("joint")
+    for joint in joints:
+        kind = joint.get("type", "")
+        if kind in ("floating", "planar"):
+            raise FloatingBaseError(
+                f"URDF {path} has a {kind} joint {joint.get('name')!r}: elregion supports "
+                "fixed-base serial robots only (revolute, continuous, prismatic and fixed joints)"
+            )
+    if not any(j.get("type") in MOVING_TYPES and j.find("mimic") is None for j in joints):
+        raise NoActuatedJoints(
+            f"URDF {path} has no actuated joint (revolute, continuous or prismatic); "
+            f"it has {len(joints)} joint(s)"
+        )
+
+
+def _numbers(where: Path, elem: ET.Element | None, attr: str, count: int,
+             default: tuple[float, ...] | None, what: str) -> np.ndarray:
+    """``count`` finite numbers from ``elem.get(attr)``; ``default`` if absent (None: required)."""
+    raw = None if elem is None else elem.get(attr)
+    if raw is None:
+        if default is None:
+            raise MalformedURDF(f"invalid URDF {where}: {what} has no {attr!r} attribute")
+        return np.asarray(default, dtype=float)
+    try:
+        values = np.array([float(v) for v in raw.split()])
+    except ValueError:
+        values = np.zeros(0)
+    if values.shape != (count,) or not np.all(np.isfinite(values)):
+        raise MalformedURDF(f"invalid URDF {where}: {what} {attr}={raw!r}: expected {count} "
+                            "finite number(s)")
+    return values
+
+
+def check_structure(where: Path, root: ET.Element) -> None:
+    """Refuse, with the element named, what would make a wrong model or an unclear error later.
+
+    Names present and unique; joint types known; every joint between two existing links, one
+    parent per link and every link reached from one root (a tree); finite origins; on moving
+    joints a non-zero axis, a ``<limit>`` with lower ≤ upper (revolute, prismatic), effort and
+    velocity ≥ 0, a ``<mimic>`` naming a joint; complete inertials (mass ≥ 0, positive
+    semi-definite inertia) and geometries (one shape, its sizes). urdfdom would drop an
+    incomplete inertial or visual with a line on stderr and build the model without it.
+    """
+    if not root.get("name"):
+        raise MalformedURDF(f"invalid URDF {where}: <robot> has no name attribute")
+    links = root.findall("link")
+    joints = root.findall("joint")
+    for kind, items in (("link", links), ("joint", joints)):
+        names = [item.get("name") for item in items]
+        if any(not n for n in names):
+            raise MalformedURDF(f"invalid URDF {where}: a <{kind}> has no name attribute")
+        dup = sorted(str(n) for n, k in Counter(names).items() if k > 1)
+        if dup:
+            raise MalformedURDF(f"invalid URDF {where}: duplicate {kind} name(s) {dup[:10]}")
+    names = {str(link.get("name")) for link in links}
+    children: dict[str, list[str]] = {}
+    parent_joint: dict[str, str] = {}
+    for joint in joints:
+        parent, child = _check_joint(where, joint, names)
+        if child in parent_joint:
+            raise MalformedURDF(f"invalid URDF {where}: link {child!r} is the child of two "
+                                f"joints ({parent_joint[child]!r}, {joint.get('name')!r}): "
+                                "not a tree")
+        parent_joint[child] = str(joint.get("name"))
+        children.setdefault(parent, []).append(child)
+    roots = [link.get("name") for link in links if link.get("name") not in parent_joint]
+    if len(roots) != 1:
+        raise MalformedURDF(f"invalid URDF {where}: {len(roots)} root links {roots[:5]}; a "
+                            "serial robot has exactly one (the base)")
+    reached, todo = set(roots), list(roots)
+    while todo:
+        for child in children.get(todo.pop(), []):
+            reached.add(child)
+            todo.append(child)
+    if len(reached) < len(names):
+        cut = sorted(names - reached)
+        raise MalformedURDF(f"invalid URDF {where}: link(s) {cut[:5]} are not connected to the "
+                            f"base link {roots[0]!r}: their joints form a cycle")
+    for link in links:
+        _check_link(where, link)
+
+
+def _check_joint(where: Path, joint: ET.Element, links: set[str]) -> tuple[str, str]:
+    """Check one ``<joint>``; return its parent and child link names."""
+    name, kind = joint.get("name"), joint.get("type")
+    if kind not in _JOINT_TYPES:
+        raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has type {kind!r}; valid "
+                            f"types are {', '.join(_JOINT_TYPES)}")
+    ends = {}
+    for end in ("parent", "child"):
+        element = joint.find(end)
+        ends[end] = None if element is None else element.get("link")
+        if ends[end] not in links:
+            raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has {end} link "
+                                f"{ends[end]!r}, which is not a <link> of the file")
+    for attr in ("xyz", "rpy"):
+        _numbers(where, joint.find("origin"), attr, 3, (0, 0, 0), f"joint {name!r} origin")
+    limit = joint.find("limit")
+    if limit is not None:
+        for attr in ("effort", "velocity"):
+            value = _numbers(where, limit, attr, 1, None, f"joint {name!r} <limit>")[0]
+            if value < 0:
+                raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has {attr} "
+                                    f"{value:g} < 0")
+    if kind in MOVING_TYPES:
+        axis = _numbers(where, joint.find("axis"), "xyz", 3, (1, 0, 0), f"joint {name!r} axis")
+        if np.linalg.norm(axis) < 1e-9:
+            raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has a zero axis")
+    if kind in ("revolute", "prismatic"):
+        if limit is None:
+            raise MalformedURDF(f"invalid URDF {where}: {kind} joint {name!r} has no <limit> "
+                                "(lower, upper, effort, velocity); a joint without a range "
+                                "is type=\"continuous\"")
+        lo, hi = (_numbers(where, limit, a, 1, None, f"joint {name!r} <limit>")[0]
+                  for a in ("lower", "upper"))
+        if lo > hi:
+            raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has limits lower = "
+                                f"{lo:g} > upper = {hi:g}")
+    mimic = joint.find("mimic")
+    if mimic is not None and kind in MOVING_TYPES:
+        if not mimic.get("joint"):
+            raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has a <mimic> without "
+                                "the joint it follows (joint=\"...\")")
+        for attr, default in (("multiplier", (1.0,)), ("offset", (0.0,))):
+            _numbers(where, mimic, attr, 1, default, f"joint {name!r} <mimic>")
+    return str(ends["parent"]), str(ends["child"])
+
+
+def _check_link(where: Path, link: ET.Element) -> None:
+    """Check one ``<link>``'s inertial, visuals and collisions."""
+    name = link.get("name")
+    inertial = link.find("inertial")
+    if inertial is not None:
+        what = f"link {name!r} <inertial>"
+        _numbers(where, inertial.find("origin"), "xyz", 3, (0, 0, 0), what + " origin")
+        _numbers(where, inertial.find("origin"), "rpy", 3, (0, 0, 0), what + " origin")
+        for tag in ("mass", "inertia"):
+            if inertial.find(tag) is None:
+                raise MalformedURDF(f"invalid URDF {where}: {what} has no <{tag}>")
+        mass = _numbers(where, inertial.find("mass"), "value", 1, None, what + " <mass>")[0]
+        if mass < 0:
+            raise MalformedURDF(f"invalid URDF {where}: {what} has mass {mass:g} < 0 [kg]")
+        tag = inertial.find("inertia")
+        i = {a: _numbers(where, tag, a, 1, None, what + " <inertia>")[0]
+             for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        inertia = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]],
+                            [i["ixz"], i["iyz"], i["izz"]]])
+        lowest = float(np.linalg.eigvalsh(inertia)[0])
+        # Exported URDFs carry rounding (TIAGo's antenna: −3.5e−8 kg·m²): refuse only what
+        # matters, a negative moment or a clearly indefinite inertia.
+        if lowest < -max(1e-2 * float(np.trace(inertia)), 1e-6) or np.any(np.diag(inertia) < 0):
+            raise MalformedURDF(f"invalid URDF {where}: {what} has an inertia that is not "
+                                f"positive semi-definite (smallest eigenvalue {lowest:.3g} "
+                                "[kg·m²])")
+    for kind in ("visual", "collision"):
+        for element in link.findall(kind):
+            what = f"link {name!r} <{kind}>"
+            for attr in ("xyz", "rpy"):
+                _numbers(where, element.find("origin"), attr, 3, (0, 0, 0), what + " origin")
+            _check_geometry(where, element.find("geometry"), what)
+            material = element.find("material") if kind == "visual" else None
+            if material is not None:
+                if material.get("name") is None:  # urdfdom drops the visual otherwise
+                    raise MalformedURDF(f"invalid URDF {where}: {what} has a <material> "
+                                        "without a name attribute")
+                _numbers(where, material.find("color"), "rgba", 4, (1, 1, 1, 1),
+                         what + " material color")
+
+
+def _check_geometry(where: Path, geometry: ET.Element | None, what: str) -> None:
+    shapes = [] if geometry is None else list(geometry)
+    if len(shapes) != 1 or shapes[0].tag not in _SHAPES:
+        found = ", ".join(f"<{s.tag}>" for s in shapes) or "nothing"
+        raise MalformedURDF(f"invalid URDF {where}: {what} <geometry> holds {found}; it needs "
+                            f"exactly one of {', '.join(f'<{s}>' for s in _SHAPES)}")
+    shape = shapes[0]
+    for attr, count in _SHAPES[shape.tag]:
+        values = _numbers(where, shape, attr, count, None, f"{what} <{shape.tag}>")
+        if np.any(values < 0):
+            raise MalformedURDF(f"invalid URDF {where}: {what} <{shape.tag}> has {attr} < 0")
+    if shape.tag == "mesh":
+        if not shape.get("filename"):
+            raise MalformedURDF(f"invalid URDF {where}: {what} <mesh> has no filename")
+        _numbers(where, shape, "scale", 3, (1, 1, 1), f"{what} <mesh>")
+
+
+def _rename_joints_named_like_links(root: ET.Element) -> None:
+    """Rename a joint called like a link to ``<name>_joint``.
+
+    Some URDFs (SO-100's ``gripper``) name a link and a joint alike. Pinocchio makes a frame of
+    each and then cannot look either up by name ("Several frames match the filter"), e.g. when
+    it locks that joint. The link keeps its name, since task frames are named by links.
+    """
+    links = {link.get("name") for link in root.findall("link")}
+    joints = {joint.get("name") for joint in root.findall("joint")}
+    renamed = {}
+    for joint in root.findall("joint"):
+        name = joint.get("name")
+        if name in links:
+            new = f"{name}_joint"
+            while new in links or new in joints:
+                new += "_"
+            joint.set("name", new)
+            joints.add(new)
+            renamed[name] = new
+    for mimic in root.iter("mimic"):
+        if mimic.get("joint") in renamed:
+            mimic.set("joint", renamed[mimic.get("joint")])
+
+
+def _sort_mimics(root: ET.Element) -> tuple[dict[str, str], dict[str, str]]:
+    """Mimic joints Pinocchio can couple (→ followed joint), and the others (→ why not).
+
+    Pinocchio couples a mimic joint to an existing independent moving joint only; the others'
+    ``<mimic>`` is removed, so that the model is still built (the joint then moves on its own,
+    which is right for a held joint and is refused for a controlled one).
+    """
+    moving = {j.get("name"): j for j in root.findall("joint") if j.get("type") in MOVING_TYPES}
+    mimics, uncoupled = {}, {}
+    for name, joint in moving.items():
+        mimic = joint.find("mimic")
+        if mimic is None:
+            continue
+        target = str(mimic.get("joint"))
+        if target == name or target not in moving:
+            uncoupled[name] = f"mimics {target!r}, which is not another moving joint of the file"
+        elif moving[target].find("mimic") is not None:
+            uncoupled[name] = (f"mimics {target!r}, itself a mimic joint (Pinocchio couples a "
+                               "joint to an independent one only)")
+        else:
+            mimics[name] = target
+            continue
+        joint.remove(mimic)
+    return mimics, uncoupled
+
+
+def _make_continuous_revolute(root: ET.Element) -> None:
+    """Make continuous joints revolute with a one-turn range.
+
+    Pinocchio represents a continuous joint by (cos, sin), nq = 2 != nv; the controllers work
+    on angles. The limit keeps the file's effort and velocity; urdfdom requires both once a
+    ``<limit>`` is there, so an absent one is written as 0, which the robot reads as "none".
+    """
+    for joint in root.findall("joint"):
+        if joint.get("type") != "continuous":
+            continue
+        joint.set("type", "revolute")
+        limit = joint.find("limit")
+        if limit is None:
+            limit = ET.SubElement(joint, "limit")
+        limit.set("lower", repr(-np.pi))
+        limit.set("upper", repr(np.pi))
+        for attr in ("effort", "velocity"):
+            limit.set(attr, limit.get(attr, "0"))
+
+
+def validate_with_yourdfpy(where: Path, text: str) -> None:
+    """Validate with yourdfpy (``validate="full"``); imports yourdfpy and trimesh (~1 s).
+
+    Raises:
+        MalformedURDF: yourdfpy cannot read the text or finds it invalid.
+    """
+    import io
+
+    import yourdfpy
+
+    try:
+        urdf = yourdfpy.URDF.load(
+            io.BytesIO(text.encode("utf-8")),
+            build_scene_graph=False,
+            load_meshes=False,
+            build_collision_scene_graph=False,
+            load_collision_meshes=False,
+            filename_handler=lambda fname: fname,
+        )
+    except Exception as e:  # yourdfpy raises many kinds of error on bad input  # noqa: BLE001
+        raise MalformedURDF(f"invalid URDF {where} (yourdfpy): {type(e).__name__}: {e}") from e
+    if not urdf.validate(validation_fn=lambda errors: not errors):
+        first = "; ".join(str(err) for err in urdf.errors[:3])
+        raise MalformedURDF(f"invalid URDF {where} (yourdfpy): {first}")
+
+
+def build_model(text: str, where: object, *, mimic: bool = False) -> pin.Model:
+    """Pinocchio's model of checked URDF text; urdfdom's complaints go into the error.
+
+    Args:
+        text: URDF XML.
+        where: The file the text is from, for messages.
+        mimic: Couple mimic joints to the joint they follow (else they are independent).
+
+    Raises:
+        MalformedURDF: Pinocchio cannot build the model.
+    """
+    with _captured_stderr() as parser_messages:
+        try:
+            return pin.buildModelFromXML(text, mimic=mimic)
+        except (RuntimeError, ValueError) as e:
+            error = e
+    said = " ".join(line for line in parser_messages()[:4] if not line.startswith("at line"))
+    raise MalformedURDF(f"Pinocchio cannot build a model from {where}: {_one_line(error)}"
+                        + (f" (urdfdom: {said})" if said else "")) from error
+
+
+def build_document_model(doc: URDFDocument) -> tuple[pin.Model, dict[str, str]]:
+    """The model of a document, mimic joints coupled where Pinocchio can.
+
+    Returns:
+        The model and the uncoupled mimic joints, mapped to why. Pinocchio couples a mimic joint
+        only if the joint it follows comes first in its tree order; if it cannot, every mimic
+        joint is left uncoupled.
+    """
+    if not doc.mimics:
+        return build_model(doc.text, doc.path), dict(doc.uncoupled_mimics)
+    try:
+        return build_model(doc.text, doc.path, mimic=True), dict(doc.uncoupled_mimics)
+    except MalformedURDF as e:
+        reason = str(e).split(": ", 1)[-1]
+        model = build_model(doc.text, doc.path)
+    return model, {**doc.uncoupled_mimics, **{
+        j: f"mimics {t!r}, which Pinocchio cannot couple it to ({reason})"
+        for j, t in doc.mimics.items()}}
+
+
+def _one_line(error: Exception) -> str:
+    """A C++ exception's message on one line (its "message:" part if it has one)."""
+    text = str(error)
+    found = re.search(r"message:\s*(.*)", text, flags=re.DOTALL)
+    return " ".join((found.group(1) if found else text).split())
+
+
+_STDERR_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _captured_stderr():
+    """Catch what C++ code (urdfdom, assimp) prints on file descriptor 2; yields a line reader.
+
+    The command line promises one line on stderr for bad input: the parser's own lines go into
+    the error message instead.
+    """
+    lines: list[str] = []
+    # File descriptor 2 belongs to the whole process: redirect it from the main thread only,
+    # one capture at a time (other threads, e.g. Dask workers, parse with urdfdom's lines shown).
+    if threading.current_thread() is not threading.main_thread() or not _STDERR_LOCK.acquire(
+            blocking=False):
+        yield lambda: lines
+        return
+    try:
+        try:
+            saved = os.dup(2)
+        except OSError:  # no usable stderr: nothing to catch
+            yield lambda: lines
+            return
+        try:
+            sink = tempfile.TemporaryFile(mode="w+b")
+            os.dup2(sink.fileno(), 2)
+        except OSError:  # no temporary file: do without the capture
+            os.close(saved)
+            yield lambda: lines
+            return
+        try:
+            yield lambda: lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            text = sink.read().decode("utf-8", "replace")
+            sink.close()
+            lines.extend(ln.strip() for ln in text.splitlines() if ln.strip())
+    finally:
+        _STDERR_LOCK.release()
+
+
+def package_dirs(urdf_path: Path) -> list[str]:
+    """Folders in which ``package://NAME/...`` mesh paths are looked up."""
+    dirs = [str(p) for p in urdf_path.resolve().parents]
+    dirs += [d for d in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if d]
+    try:
+        from example_robot_data import getModelPath
+
+        erd = Path(
+            getModelPath("ur_description/urdf/ur5_robot.urdf")
+        )  # .../example-robot-data/robots
+        dirs.append(str(erd.resolve().parents[1]))
+    except Exception:  # example-robot-data is optional for user URDFs  # noqa: BLE001
+        pass
+    return dirs
+
+
+def _resolve_resource(filename: str, dirs: list[str]) -> str | None:
+    """Where Pinocchio will look for a mesh (its retrieveResourcePath); None if nowhere.
+
+    Raises:
+        ValueError: A URL scheme Pinocchio does not handle.
+    """
+    scheme, sep, rest = filename.partition("://")
+    if sep and scheme in ("package", "model"):
+        return next((f"{d}/{rest}" for d in dirs if os.path.exists(f"{d}/{rest}")), None)
+    if sep and scheme == "file":
+        return rest
+    if sep:
+        raise ValueError(f"scheme {scheme!r}:// is not handled (use package://, model://, "
+                         "file:// or a path)")
+    if not os.path.isabs(filename):
+        return next((f"{d}/{filename}" for d in dirs if os.path.exists(f"{d}/{filename}")),
+                    None)
+    return filename
+
+
+def build_visual_model(model: pin.Model, text: str, where: object,
+                       dirs: list[str]) -> pin.GeometryModel:
+    """Visual geometry of ``model`` from its URDF text, meshes looked up in ``dirs``.
+
+    Every mesh is checked to be a regular file first: assimp would block on a FIFO, read
+    /dev/zero or a folder and print its complaints on stderr.
+
+    Raises:
+        MalformedURDF: A mesh file is missing, not a regular file, or cannot be loaded.
+    """
+    prefix = f"cannot load the visual geometry of {where}"
+    looked = f"(looked in {', '.join(dirs) or 'no package folders'})"
+    for link in ET.fromstring(text).findall("link"):
+        for mesh in link.findall("visual/geometry/mesh"):
+            filename = str(mesh.get("filename"))
+            what = f"link {link.get('name')!r} mesh {filename!r}"
+            try:
+                found = _resolve_resource(filename, dirs)
+                info = None if found is None else os.stat(found)
+            except ValueError as e:
+                raise MalformedURDF(f"{prefix}: {what}: {e}") from None
+            except OSError as e:
+                raise MalformedURDF(f"{prefix}: {what} ({found}): {e.strerror} {looked}") from None
+            if info is None:
+                raise MalformedURDF(f"{prefix}: {what} is not found {looked}")
+            if not stat.S_ISREG(info.st_mode):
+                raise MalformedURDF(f"{prefix}: {what} ({found}) is a "
+                                    f"{_file_kind(info.st_mode)}, not a mesh file")
+    with _captured_stderr() as loader_messages:
+        try:
+            return pin.buildGeomFromUrdfString(model, text, pin.GeometryType.VISUAL,
+                                               package_dirs=dirs)
+        except (RuntimeError, ValueError) as e:
+            error = e
+    said = " ".join(loader_messages()[:3])
+    raise MalformedURDF(f"{prefix}: {_one_line(error)}" + (f" (loader: {said})" if said else "")
+                        + f" {looked}") from error
