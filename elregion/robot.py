@@ -27,12 +27,17 @@ from elregion.exceptions import (
     FrameNotFound,
     InvalidParameter,
     MasslessLink,
-    MimicJointError,
     NoActuatedJoints,
     UnknownRobot,
 )
 from elregion.resources import bundled_robots
-from elregion.task_space import TaskSpace, axis_rows, default_frame, make_task_space
+from elregion.task_space import (
+    TaskSpace,
+    axis_rows,
+    default_frame,
+    joints_to_lock,
+    make_task_space,
+)
 
 __all__ = ["Robot", "TaskSpace", "Terms", "known_robot_names"]
 
@@ -86,14 +91,6 @@ def _finite_range(lo: float, hi: float, revolute: bool) -> tuple[float, float]:
     if lo2 >= hi2:  # the limits lie outside [-span, span]: use them as they are
         lo2, hi2 = lo, hi
     return float(lo2), float(hi2)
-
-
-def _mimic_primaries(model: pin.Model) -> dict[int, int]:
-    """Each coupled mimic joint's id mapped to the id of the joint it follows."""
-    independent = {model.joints[j].idx_q: j for j in range(1, model.njoints)
-                   if model.joints[j].nq > 0}
-    return {j: independent[model.joints[j].idx_q] for j in range(1, model.njoints)
-            if model.joints[j].shortname() == "JointModelMimic"}
 
 
 class Robot:
@@ -163,7 +160,7 @@ class Robot:
             raise InvalidParameter("q_reference", q_ref.tolist(), f"{full_model.nq} values, one "
                                    "per joint of the full model (mimic joints excepted)")
         q_ref = np.clip(q_ref, full_model.lowerPositionLimit, full_model.upperPositionLimit)
-        self._lock_ids = self._locked_joints(frame, lock, uncoupled_mimics or {})
+        self._lock_ids = joints_to_lock(full_model, frame, lock, uncoupled_mimics or {})
         self._q_reference_full = q_ref
         model = (
             pin.buildReducedModel(full_model, self._lock_ids, q_ref)
@@ -221,43 +218,6 @@ class Robot:
             self._fast_rows if self._fast_rows is not None else slice(0, 0)
         ][:, None]
         self._visual_model: pin.GeometryModel | None = None
-
-    def _locked_joints(self, frame: str, lock: tuple[str, ...] | list[str],
-                       uncoupled_mimics: dict[str, str]) -> list[int]:
-        """Ids of the full model's joints to lock: off the frame's chain, asked, or following one.
-
-        Raises:
-            InvalidParameter: ``lock`` names a joint that does not exist.
-            MimicJointError: A mimic joint would remain among the controlled joints.
-        """
-        full = self._full_model
-        joint_names = list(full.names)[1:]
-        unknown = [j for j in lock if j not in joint_names]
-        if unknown:
-            raise InvalidParameter("lock", unknown, f"joint names among {joint_names}")
-        support = set(full.supports[full.frames[full.getFrameId(frame)].parentJoint])
-        locked = {jid for jid in range(1, full.njoints)
-                  if jid not in support or full.names[jid] in lock}
-        primaries = _mimic_primaries(full)
-        # A mimic joint follows a held joint: it is held too (Pinocchio cannot reduce otherwise).
-        locked |= {m for m, p in primaries.items() if p in locked}
-        for jid in range(1, full.njoints):
-            name = full.names[jid]
-            if jid in locked or (jid not in primaries and name not in uncoupled_mimics):
-                continue
-            if jid in primaries:
-                jm, followed = full.joints[jid].extract(), full.names[primaries[jid]]
-                why = (f"mimics {followed!r} (q = {jm.scaling:g}·q_{followed} + {jm.offset:g}); "
-                       "elregion's simulation and singularity analysis need the forward "
-                       "dynamics (ABA) and kinematic Hessian, which Pinocchio does not compute "
-                       "for mimic joints, and its Coriolis matrix and J̇ for them are not those "
-                       f"of the coupled joints; lock {followed!r} to hold both")
-            else:
-                why = f"{uncoupled_mimics[name]}; lock it to hold it"
-            raise MimicJointError(f"mimic joint {name!r} moves frame {frame!r} and cannot be "
-                                  f"controlled: it {why}, choose a frame it does not move, or "
-                                  "remove its <mimic> to control it as an independent joint")
-        return sorted(locked)
 
     def _check_inertia(self) -> None:
         """Refuse a model whose inertia matrix M is singular at every sample configuration.

@@ -1,6 +1,7 @@
-"""The task space of a robot: which frame is controlled, and along which coordinates.
+"""The task of a robot: which frame is controlled, by which joints, along which coordinates.
 
-The default task frame is the tool at the end of the deepest chain. The task coordinates are
+The default task frame is the tool at the end of the deepest chain; the joints that do not
+move it are locked (with the mimic joints that follow a locked joint). The task coordinates are
 the directions the frame actually moves in: found from the frame Jacobians at sample
 configurations, so that a planar arm gets its plane (``x, z``) and a pose task on a 6-DoF arm
 all six coordinates.
@@ -14,9 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from elregion.exceptions import InvalidParameter, NoActuatedJoints
+from elregion.exceptions import InvalidParameter, MimicJointError, NoActuatedJoints
 
-__all__ = ["TASK_KINDS", "TaskSpace", "axis_rows", "default_frame", "make_task_space"]
+__all__ = ["TASK_KINDS", "TaskSpace", "axis_rows", "default_frame", "joints_to_lock",
+           "make_task_space"]
 
 TASK_KINDS = ("position", "pose")
 _TWIST_AXES = ("x", "y", "z", "rx", "ry", "rz")
@@ -144,3 +146,64 @@ def default_frame(model: pin.Model) -> str:
         # Among the deepest, the last one declared is the furthest down the chain.
         return model.frames[[i for i in pool if _frame_depth(model, i) == deepest][-1]].name
     raise NoActuatedJoints("the model has no frame moved by a joint")  # pragma: no cover
+
+
+def _mimic_primaries(model: pin.Model) -> dict[int, int]:
+    """Each coupled mimic joint's id mapped to the id of the joint it follows."""
+    independent = {model.joints[j].idx_q: j for j in range(1, model.njoints)
+                   if model.joints[j].nq > 0}
+    return {j: independent[model.joints[j].idx_q] for j in range(1, model.njoints)
+            if model.joints[j].shortname() == "JointModelMimic"}
+
+
+def joints_to_lock(full: pin.Model, frame: str, lock: Sequence[str],
+                   uncoupled_mimics: dict[str, str]) -> list[int]:
+    """Ids of the joints of ``full`` to lock: off the frame's chain, asked, or following one.
+
+    The joints that remain are the controlled ones. A mimic joint follows the joint it
+    mimics, so it is held when that joint is; a mimic joint cannot be a controlled one.
+
+    Args:
+        full: The full model (Pinocchio's mimic joints coupled).
+        frame: The task frame, a frame of ``full``.
+        lock: Names of joints to hold.
+        uncoupled_mimics: Joints the URDF declares mimic but ``full`` moves on their own,
+            mapped to why (:func:`elregion.urdf.build_document_model`).
+
+    Raises:
+        InvalidParameter: ``lock`` names a joint that does not exist.
+        MimicJointError: A mimic joint would remain among the controlled joints, or would be
+            held on the frame's chain while the joint it follows moves.
+    """
+    joint_names = list(full.names)[1:]
+    unknown = [j for j in lock if j not in joint_names]
+    if unknown:
+        raise InvalidParameter("lock", unknown, f"joint names among {joint_names}")
+    support = set(full.supports[full.frames[full.getFrameId(frame)].parentJoint])
+    locked = {jid for jid in range(1, full.njoints)
+              if jid not in support or full.names[jid] in lock}
+    primaries = _mimic_primaries(full)
+    # A mimic joint follows a held joint: it is held too (Pinocchio cannot reduce otherwise).
+    locked |= {m for m, p in primaries.items() if p in locked}
+    for m, p in primaries.items():  # held on the chain while its joint moves: a wrong pose
+        if m in support and full.names[m] in lock and p not in locked:
+            raise MimicJointError(f"cannot lock mimic joint {full.names[m]!r} while "
+                                  f"{full.names[p]!r}, which it follows, moves frame {frame!r}: "
+                                  f"lock {full.names[p]!r} to hold both")
+    for jid in range(1, full.njoints):
+        name = full.names[jid]
+        if jid in locked or (jid not in primaries and name not in uncoupled_mimics):
+            continue
+        if jid in primaries:
+            jm, followed = full.joints[jid].extract(), full.names[primaries[jid]]
+            why = (f"mimics {followed!r} (q = {jm.scaling:g}·q_{followed} + {jm.offset:g}); "
+                   "elregion's simulation and singularity analysis need the forward "
+                   "dynamics (ABA) and kinematic Hessian, which Pinocchio does not compute "
+                   "for mimic joints, and its Coriolis matrix and J̇ for them are not those "
+                   f"of the coupled joints; lock {followed!r} to hold both")
+        else:
+            why = f"{uncoupled_mimics[name]}; lock it to hold it"
+        raise MimicJointError(f"mimic joint {name!r} moves frame {frame!r} and cannot be "
+                              f"controlled: it {why}, choose a frame it does not move, or "
+                              "remove its <mimic> to control it as an independent joint")
+    return sorted(locked)

@@ -56,8 +56,25 @@ VALIDATIONS = ("basic", "full")
 
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
 _JOINT_TYPES = (*MOVING_TYPES, "fixed", "floating", "planar")
-_SHAPES = {"box": (("size", 3),), "cylinder": (("radius", 1), ("length", 1)),
-           "sphere": (("radius", 1),), "mesh": ()}
+_SHAPES = ("box", "cylinder", "sphere", "mesh")
+_INERTIA = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+# Attributes that are numbers (how many) wherever the tag appears in a joint or link...
+_NUMERIC = {
+    "origin": {"xyz": 3, "rpy": 3}, "axis": {"xyz": 3}, "mass": {"value": 1},
+    "inertia": dict.fromkeys(_INERTIA, 1), "mimic": {"multiplier": 1, "offset": 1},
+    "limit": dict.fromkeys(("lower", "upper", "effort", "velocity"), 1),
+    "dynamics": {"damping": 1, "friction": 1}, "calibration": {"rising": 1, "falling": 1},
+    "safety_controller": dict.fromkeys(
+        ("soft_lower_limit", "soft_upper_limit", "k_position", "k_velocity"), 1),
+    "box": {"size": 3}, "cylinder": {"radius": 1, "length": 1}, "sphere": {"radius": 1},
+    "mesh": {"scale": 3}, "color": {"rgba": 4},
+}
+# ... and the attributes urdfdom needs: without them it refuses the file or drops the element.
+_REQUIRED = {
+    "mass": ("value",), "inertia": _INERTIA, "limit": ("effort", "velocity"),
+    "mimic": ("joint",), "box": ("size",), "cylinder": ("radius", "length"),
+    "sphere": ("radius",), "mesh": ("filename",),
+}
 # A URDF nests six deep (robot/link/visual/geometry/mesh); deeper is not a robot, and
 # ElementTree's serialisation recurses once per level.
 _MAX_DEPTH = 64
@@ -207,31 +224,11 @@ def _encoding_hint(data: bytes) -> str:
 
 
 def _check_size(path: Path, root: ET.Element) -> None:
-    """MAX_LINKS and MAX_JOINTS, before any quadratic or recursive work on the tree."""
-    links, joints = root.findall("link"), root.findall("joint")
-    if len(links) > MAX_LINKS or len(joints) > MAX_LINKS:
-        raise URDFTooLarge(f"URDF {path} has {len(links)} links and {len(joints)} joints, more "
-                           f"than MAX_LINKS = {MAX_LINKS} (elregion.urdf.MAX_LINKS)")
-    parent_of = {}
-    for joint in joints:
-        child, parent = joint.find("child"), joint.find("parent")
-        if child is not None and parent is not None:
-            parent_of.setdefault(child.get("link"), (parent.get("link"), joint.get("type")))
-    depth: dict[str | None, int] = {}
-    for link in parent_of:  # moving joints from the base to each link, memoised
-        trail, node = [], link
-        while node in parent_of and node not in depth and len(trail) <= len(parent_of):
-            trail.append(node)
-            node = parent_of[node][0]
-        below = depth.get(node, 0)
-        for node in reversed(trail):
-            below += parent_of[node][1] in MOVING_TYPES
-            depth[node] = below
-    deepest = max(depth, key=depth.__getitem__, default=None)
-    if deepest is not None and depth[deepest] > MAX_JOINTS:
-        raise URDFTooLarge(f"URDF {path} has {depth[deepest]} moving joints between the base "
-                           f"and link {deepest!r}, more than MAX_JOINTS = {MAX_JOINTS} "
-                           "(elregion.urdf.MAX_JOINTS)")
+    """MAX_LINKS, before any work on the tree (MAX_JOINTS is checked on the tree's chains)."""
+    links, joints = len(root.findall("link")), len(root.findall("joint"))
+    if max(links, joints) > MAX_LINKS:
+        raise URDFTooLarge(f"URDF {path} has {links} links and {joints} joints, more than "
+                           f"MAX_LINKS = {MAX_LINKS} (elregion.urdf.MAX_LINKS)")
 
 
 def _check_kinds(path: Path, root: ET.Element) -> None:
@@ -250,14 +247,11 @@ def _check_kinds(path: Path, root: ET.Element) -> None:
         )
 
 
-def _numbers(where: Path, elem: ET.Element | None, attr: str, count: int,
-             default: tuple[float, ...] | None, what: str) -> np.ndarray:
-    """``count`` finite numbers from ``elem.get(attr)``; ``default`` if absent (None: required)."""
-    raw = None if elem is None else elem.get(attr)
+def _numbers(where: Path, elem: ET.Element, attr: str, count: int, what: str) -> np.ndarray:
+    """The ``count`` finite numbers of ``elem``'s attribute ``attr`` (which must be there)."""
+    raw = elem.get(attr)
     if raw is None:
-        if default is None:
-            raise MalformedURDF(f"invalid URDF {where}: {what} has no {attr!r} attribute")
-        return np.asarray(default, dtype=float)
+        raise MalformedURDF(f"invalid URDF {where}: {what} has no {attr!r} attribute")
     try:
         values = np.array([float(v) for v in raw.split()])
     except ValueError:
@@ -268,20 +262,32 @@ def _numbers(where: Path, elem: ET.Element | None, attr: str, count: int,
     return values
 
 
+def _check_numbers(where: Path, element: ET.Element, what: str) -> None:
+    """Every numeric attribute of ``element`` and its descendants (_NUMERIC), and _REQUIRED."""
+    for child in element:
+        inner = f"{what} <{child.tag}>"
+        for attr in _REQUIRED.get(child.tag, ()):
+            if not child.get(attr):
+                raise MalformedURDF(f"invalid URDF {where}: {inner} has no {attr!r} attribute")
+        for attr, count in _NUMERIC.get(child.tag, {}).items():
+            if child.get(attr) is not None:
+                _numbers(where, child, attr, count, inner)
+        _check_numbers(where, child, inner)
+
+
 def check_structure(where: Path, root: ET.Element) -> None:
     """Refuse, with the element named, what would make a wrong model or an unclear error later.
 
     Names present and unique; joint types known; every joint between two existing links, one
-    parent per link and every link reached from one root (a tree); finite origins; on moving
-    joints a non-zero axis, a ``<limit>`` with lower ≤ upper (revolute, prismatic), effort and
-    velocity ≥ 0, a ``<mimic>`` naming a joint; complete inertials (mass ≥ 0, positive
-    semi-definite inertia) and geometries (one shape, its sizes). urdfdom would drop an
-    incomplete inertial or visual with a line on stderr and build the model without it.
+    parent per link and every link reached from one root (a tree); numbers finite and complete
+    where urdfdom needs them; on moving joints a non-zero axis, a ``<limit>`` with lower ≤ upper
+    (revolute, prismatic), effort and velocity ≥ 0; complete inertials (mass ≥ 0, positive
+    semi-definite inertia) and geometries (one shape). urdfdom would drop an incomplete
+    inertial or visual with a line on stderr and build a model without it.
     """
     if not root.get("name"):
         raise MalformedURDF(f"invalid URDF {where}: <robot> has no name attribute")
-    links = root.findall("link")
-    joints = root.findall("joint")
+    links, joints = root.findall("link"), root.findall("joint")
     for kind, items in (("link", links), ("joint", joints)):
         names = [item.get("name") for item in items]
         if any(not n for n in names):
@@ -290,135 +296,115 @@ def check_structure(where: Path, root: ET.Element) -> None:
         if dup:
             raise MalformedURDF(f"invalid URDF {where}: duplicate {kind} name(s) {dup[:10]}")
     names = {str(link.get("name")) for link in links}
-    children: dict[str, list[str]] = {}
-    parent_joint: dict[str, str] = {}
+    parent_of: dict[str, tuple[str, ET.Element]] = {}
     for joint in joints:
-        parent, child = _check_joint(where, joint, names)
-        if child in parent_joint:
+        _check_joint(where, joint, names)
+        child = str(joint.find("child").get("link"))  # type: ignore[union-attr]
+        if child in parent_of:
             raise MalformedURDF(f"invalid URDF {where}: link {child!r} is the child of two "
-                                f"joints ({parent_joint[child]!r}, {joint.get('name')!r}): "
-                                "not a tree")
-        parent_joint[child] = str(joint.get("name"))
-        children.setdefault(parent, []).append(child)
-    roots = [link.get("name") for link in links if link.get("name") not in parent_joint]
-    if len(roots) != 1:
-        raise MalformedURDF(f"invalid URDF {where}: {len(roots)} root links {roots[:5]}; a "
-                            "serial robot has exactly one (the base)")
-    reached, todo = set(roots), list(roots)
-    while todo:
-        for child in children.get(todo.pop(), []):
-            reached.add(child)
-            todo.append(child)
-    if len(reached) < len(names):
-        cut = sorted(names - reached)
-        raise MalformedURDF(f"invalid URDF {where}: link(s) {cut[:5]} are not connected to the "
-                            f"base link {roots[0]!r}: their joints form a cycle")
+                                f"joints ({parent_of[child][1].get('name')!r}, "
+                                f"{joint.get('name')!r}): not a tree")
+        parent_of[child] = (str(joint.find("parent").get("link")), joint)  # type: ignore
+    _check_tree(where, names, parent_of)
     for link in links:
         _check_link(where, link)
 
 
-def _check_joint(where: Path, joint: ET.Element, links: set[str]) -> tuple[str, str]:
-    """Check one ``<joint>``; return its parent and child link names."""
+def _check_tree(where: Path, names: set[str], parent_of: dict[str, tuple[str, ET.Element]]):
+    """One root, every link reached from it, and at most MAX_JOINTS moving joints on a chain."""
+    roots = sorted(names - parent_of.keys())
+    if len(roots) != 1:
+        raise MalformedURDF(f"invalid URDF {where}: {len(roots)} root links {roots[:5]}; a "
+                            "serial robot has exactly one (the base)")
+    children: dict[str, list[str]] = {}
+    for child, (parent, _) in parent_of.items():
+        children.setdefault(parent, []).append(child)
+    moving = {roots[0]: 0}  # moving joints between the base and each link
+    todo = [roots[0]]
+    while todo:
+        link = todo.pop()
+        for child in children.get(link, []):
+            moving[child] = moving[link] + (parent_of[child][1].get("type") in MOVING_TYPES)
+            if moving[child] > MAX_JOINTS:
+                raise URDFTooLarge(f"URDF {where} has more than {MAX_JOINTS} moving joints "
+                                   f"between the base and link {child!r}: MAX_JOINTS = "
+                                   f"{MAX_JOINTS} (elregion.urdf.MAX_JOINTS)")
+            todo.append(child)
+    if len(moving) < len(names):
+        cut = sorted(names - moving.keys())
+        raise MalformedURDF(f"invalid URDF {where}: link(s) {cut[:5]} are not connected to the "
+                            f"base link {roots[0]!r}: their joints form a cycle")
+
+
+def _check_joint(where: Path, joint: ET.Element, links: set[str]) -> None:
     name, kind = joint.get("name"), joint.get("type")
+    what = f"joint {name!r}"
     if kind not in _JOINT_TYPES:
-        raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has type {kind!r}; valid "
-                            f"types are {', '.join(_JOINT_TYPES)}")
-    ends = {}
+        raise MalformedURDF(f"invalid URDF {where}: {what} has type {kind!r}; valid types "
+                            f"are {', '.join(_JOINT_TYPES)}")
     for end in ("parent", "child"):
         element = joint.find(end)
-        ends[end] = None if element is None else element.get("link")
-        if ends[end] not in links:
-            raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has {end} link "
-                                f"{ends[end]!r}, which is not a <link> of the file")
-    for attr in ("xyz", "rpy"):
-        _numbers(where, joint.find("origin"), attr, 3, (0, 0, 0), f"joint {name!r} origin")
+        link = None if element is None else element.get("link")
+        if link not in links:
+            raise MalformedURDF(f"invalid URDF {where}: {what} has {end} link {link!r}, which "
+                                "is not a <link> of the file")
+    _check_numbers(where, joint, what)
     limit = joint.find("limit")
-    if limit is not None:
-        for attr in ("effort", "velocity"):
-            value = _numbers(where, limit, attr, 1, None, f"joint {name!r} <limit>")[0]
-            if value < 0:
-                raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has {attr} "
-                                    f"{value:g} < 0")
-    if kind in MOVING_TYPES:
-        axis = _numbers(where, joint.find("axis"), "xyz", 3, (1, 0, 0), f"joint {name!r} axis")
-        if np.linalg.norm(axis) < 1e-9:
-            raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has a zero axis")
+    for attr in ("effort", "velocity") if limit is not None else ():
+        value = float(limit.get(attr, 0))  # type: ignore[union-attr]
+        if value < 0:
+            raise MalformedURDF(f"invalid URDF {where}: {what} has {attr} {value:g} < 0")
+    axis = joint.find("axis")
+    if kind in MOVING_TYPES and axis is not None and np.linalg.norm(
+            _numbers(where, axis, "xyz", 3, what + " <axis>")) < 1e-9:
+        raise MalformedURDF(f"invalid URDF {where}: {what} has a zero axis")
     if kind in ("revolute", "prismatic"):
         if limit is None:
-            raise MalformedURDF(f"invalid URDF {where}: {kind} joint {name!r} has no <limit> "
-                                "(lower, upper, effort, velocity); a joint without a range "
-                                "is type=\"continuous\"")
-        lo, hi = (_numbers(where, limit, a, 1, None, f"joint {name!r} <limit>")[0]
-                  for a in ("lower", "upper"))
+            raise MalformedURDF(f"invalid URDF {where}: {kind} {what} has no <limit> (lower, "
+                                "upper, effort, velocity); a joint without a range is "
+                                "type=\"continuous\"")
+        lo, hi = (_numbers(where, limit, a, 1, what + " <limit>")[0] for a in ("lower", "upper"))
         if lo > hi:
-            raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has limits lower = "
-                                f"{lo:g} > upper = {hi:g}")
-    mimic = joint.find("mimic")
-    if mimic is not None and kind in MOVING_TYPES:
-        if not mimic.get("joint"):
-            raise MalformedURDF(f"invalid URDF {where}: joint {name!r} has a <mimic> without "
-                                "the joint it follows (joint=\"...\")")
-        for attr, default in (("multiplier", (1.0,)), ("offset", (0.0,))):
-            _numbers(where, mimic, attr, 1, default, f"joint {name!r} <mimic>")
-    return str(ends["parent"]), str(ends["child"])
+            raise MalformedURDF(f"invalid URDF {where}: {what} has limits lower = {lo:g} > "
+                                f"upper = {hi:g}")
 
 
 def _check_link(where: Path, link: ET.Element) -> None:
-    """Check one ``<link>``'s inertial, visuals and collisions."""
-    name = link.get("name")
+    what = f"link {link.get('name')!r}"
+    _check_numbers(where, link, what)
     inertial = link.find("inertial")
     if inertial is not None:
-        what = f"link {name!r} <inertial>"
-        _numbers(where, inertial.find("origin"), "xyz", 3, (0, 0, 0), what + " origin")
-        _numbers(where, inertial.find("origin"), "rpy", 3, (0, 0, 0), what + " origin")
-        for tag in ("mass", "inertia"):
-            if inertial.find(tag) is None:
-                raise MalformedURDF(f"invalid URDF {where}: {what} has no <{tag}>")
-        mass = _numbers(where, inertial.find("mass"), "value", 1, None, what + " <mass>")[0]
-        if mass < 0:
-            raise MalformedURDF(f"invalid URDF {where}: {what} has mass {mass:g} < 0 [kg]")
-        tag = inertial.find("inertia")
-        i = {a: _numbers(where, tag, a, 1, None, what + " <inertia>")[0]
-             for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
-        inertia = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]],
-                            [i["ixz"], i["iyz"], i["izz"]]])
-        lowest = float(np.linalg.eigvalsh(inertia)[0])
+        what += " <inertial>"
+        mass, inertia = inertial.find("mass"), inertial.find("inertia")
+        if mass is None or inertia is None:
+            missing = "<mass>" if mass is None else "<inertia>"
+            raise MalformedURDF(f"invalid URDF {where}: {what} has no {missing}")
+        if float(mass.get("value", 0)) < 0:
+            raise MalformedURDF(f"invalid URDF {where}: {what} has mass "
+                                f"{float(mass.get('value', 0)):g} < 0 [kg]")
+        i = {a: float(inertia.get(a, 0)) for a in _INERTIA}
+        matrix = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]],
+                           [i["ixz"], i["iyz"], i["izz"]]])
+        lowest = float(np.linalg.eigvalsh(matrix)[0])
         # Exported URDFs carry rounding (TIAGo's antenna: −3.5e−8 kg·m²): refuse only what
         # matters, a negative moment or a clearly indefinite inertia.
-        if lowest < -max(1e-2 * float(np.trace(inertia)), 1e-6) or np.any(np.diag(inertia) < 0):
+        if lowest < -max(1e-2 * float(np.trace(matrix)), 1e-6) or np.any(np.diag(matrix) < 0):
             raise MalformedURDF(f"invalid URDF {where}: {what} has an inertia that is not "
                                 f"positive semi-definite (smallest eigenvalue {lowest:.3g} "
                                 "[kg·m²])")
     for kind in ("visual", "collision"):
         for element in link.findall(kind):
-            what = f"link {name!r} <{kind}>"
-            for attr in ("xyz", "rpy"):
-                _numbers(where, element.find("origin"), attr, 3, (0, 0, 0), what + " origin")
-            _check_geometry(where, element.find("geometry"), what)
-            material = element.find("material") if kind == "visual" else None
-            if material is not None:
-                if material.get("name") is None:  # urdfdom drops the visual otherwise
-                    raise MalformedURDF(f"invalid URDF {where}: {what} has a <material> "
-                                        "without a name attribute")
-                _numbers(where, material.find("color"), "rgba", 4, (1, 1, 1, 1),
-                         what + " material color")
-
-
-def _check_geometry(where: Path, geometry: ET.Element | None, what: str) -> None:
-    shapes = [] if geometry is None else list(geometry)
-    if len(shapes) != 1 or shapes[0].tag not in _SHAPES:
-        found = ", ".join(f"<{s.tag}>" for s in shapes) or "nothing"
-        raise MalformedURDF(f"invalid URDF {where}: {what} <geometry> holds {found}; it needs "
-                            f"exactly one of {', '.join(f'<{s}>' for s in _SHAPES)}")
-    shape = shapes[0]
-    for attr, count in _SHAPES[shape.tag]:
-        values = _numbers(where, shape, attr, count, None, f"{what} <{shape.tag}>")
-        if np.any(values < 0):
-            raise MalformedURDF(f"invalid URDF {where}: {what} <{shape.tag}> has {attr} < 0")
-    if shape.tag == "mesh":
-        if not shape.get("filename"):
-            raise MalformedURDF(f"invalid URDF {where}: {what} <mesh> has no filename")
-        _numbers(where, shape, "scale", 3, (1, 1, 1), f"{what} <mesh>")
+            geometry = element.find("geometry")
+            shapes = [] if geometry is None else [s.tag for s in geometry]
+            if len(shapes) != 1 or shapes[0] not in _SHAPES:
+                found = ", ".join(f"<{s}>" for s in shapes) or "nothing"
+                raise MalformedURDF(f"invalid URDF {where}: {what} <{kind}> <geometry> holds "
+                                    f"{found}; it needs exactly one of "
+                                    f"{', '.join(f'<{s}>' for s in _SHAPES)}")
+            material = element.find("material")
+            if kind == "visual" and material is not None and material.get("name") is None:
+                raise MalformedURDF(f"invalid URDF {where}: {what} <visual> has a <material> "
+                                    "without a name attribute")  # urdfdom drops the visual
 
 
 def _rename_joints_named_like_links(root: ET.Element) -> None:
@@ -530,9 +516,12 @@ def build_model(text: str, where: object, *, mimic: bool = False) -> pin.Model:
     """
     with _captured_stderr() as parser_messages:
         try:
-            return pin.buildModelFromXML(text, mimic=mimic)
+            return pin.buildModelFromXML(text, mimic=True) if mimic else pin.buildModelFromXML(text)
         except (RuntimeError, ValueError) as e:
             error = e
+        except TypeError as e:  # no mimic argument: Pinocchio before 3.4
+            raise MalformedURDF(f"Pinocchio {pin.__version__} cannot couple mimic joints (3.4 "
+                                "and later can)") from e
     said = " ".join(line for line in parser_messages()[:4] if not line.startswith("at line"))
     raise MalformedURDF(f"Pinocchio cannot build a model from {where}: {_one_line(error)}"
                         + (f" (urdfdom: {said})" if said else "")) from error
@@ -551,7 +540,8 @@ def build_document_model(doc: URDFDocument) -> tuple[pin.Model, dict[str, str]]:
     try:
         return build_model(doc.text, doc.path, mimic=True), dict(doc.uncoupled_mimics)
     except MalformedURDF as e:
-        reason = str(e).split(": ", 1)[-1]
+        cause = e.__cause__
+        reason = _one_line(cause) if isinstance(cause, (RuntimeError, ValueError)) else str(e)
         model = build_model(doc.text, doc.path)
     return model, {**doc.uncoupled_mimics, **{
         j: f"mimics {t!r}, which Pinocchio cannot couple it to ({reason})"

@@ -153,10 +153,10 @@ YOURDFPY_REFUSES = [
     ("mesh scale not numbers", _CYLINDER, '<mesh filename="a.stl" scale="1 x 1"/>',
      "scale='1 x 1'"),
     ("visual origin not numbers", '<visual><origin xyz="0.15', '<visual><origin xyz="a',
-     "<visual> origin xyz="),
+     "<visual> <origin> xyz="),
     ("mass not a number", '<mass value="1.0"/>', '<mass value="heavy"/>', "value='heavy'"),
     ("inertia not a number", 'ixx="1e-4"', 'ixx="big"', "ixx='big'"),
-    ("axis not numbers", '<axis xyz="0 0 1"/>', '<axis xyz="0 0 z"/>', "axis xyz='0 0 z'"),
+    ("axis not numbers", '<axis xyz="0 0 1"/>', '<axis xyz="0 0 z"/>', "<axis> xyz='0 0 z'"),
     ("origin with two angles", '<origin xyz="0.0 0 0" rpy="0 0 0"/>',
      '<origin xyz="0.0 0 0" rpy="0 0"/>', "rpy='0 0'"),
     ("mimic multiplier not a number", '<child link="l2"/>',
@@ -164,9 +164,9 @@ YOURDFPY_REFUSES = [
     ("fixed joint limit without effort", '<child link="tool"/>',
      '<child link="tool"/><limit velocity="1"/>', "joint 'tool_joint' <limit> has no 'effort'"),
     ("calibration not a number", '<child link="l2"/>',
-     '<child link="l2"/><calibration rising="x"/>', "rising value (x)"),
+     '<child link="l2"/><calibration rising="x"/>', "rising='x'"),
     ("safety controller not a number", '<child link="l2"/>',
-     '<child link="l2"/><safety_controller k_velocity="x"/>', "k_velocity value (x)"),
+     '<child link="l2"/><safety_controller k_velocity="x"/>', "k_velocity='x'"),
 ]
 
 
@@ -193,7 +193,7 @@ URDFDOM_DROPS = [
      "has no <inertia>"),
     ("inertia without ixy", 'ixy="0" ixz="0" iyy', 'ixz="0" iyy', "no 'ixy' attribute"),
     ("box with two sizes", _CYLINDER, '<box size="1 2"/>', "size='1 2': expected 3"),
-    ("mesh without filename", _CYLINDER, "<mesh/>", "<mesh> has no filename"),
+    ("mesh without filename", _CYLINDER, "<mesh/>", "<mesh> has no 'filename'"),
     ("two shapes", _CYLINDER, _CYLINDER + '<sphere radius="0.1"/>', "exactly one of"),
     ("material without name", "</geometry></visual>",
      '</geometry><material><color rgba="1 0 0 1"/></material></visual>',
@@ -202,7 +202,7 @@ URDFDOM_DROPS = [
      '</geometry><material name="m"><color rgba="1 0 0"/></material></visual>',
      "rgba='1 0 0': expected 4"),
     ("mimic without joint", '<child link="l2"/>', '<child link="l2"/><mimic multiplier="2"/>',
-     "<mimic> without the joint"),
+     "<mimic> has no 'joint'"),
     ("a cycle", '<parent link="l1"/>', '<parent link="l2"/>', "not connected to the base"),
 ]
 
@@ -432,7 +432,7 @@ def test_a_100_joint_chain_is_refused_before_pinocchio(write_urdf, monkeypatch) 
     _refuse_pinocchio(monkeypatch)
     path = write_urdf(planar_urdf([0.01] * 100))
     start = time.perf_counter()
-    with pytest.raises(URDFTooLarge, match="100 moving joints .* MAX_JOINTS = 64"):
+    with pytest.raises(URDFTooLarge, match="more than 64 moving joints .* MAX_JOINTS = 64"):
         Robot.from_urdf(path)
     assert time.perf_counter() - start < 10  # it printed nothing for 400 s before
 
@@ -498,6 +498,11 @@ def test_a_controlled_mimic_joint_is_refused_with_the_reason(write_urdf) -> None
     assert "mimic joint 'j3'" in message and "mimics 'j2'" in message
     assert "q = 0.5·q_j2 + 0.1" in message and "lock 'j2' to hold both" in message
     assert isinstance(info.value, elregion.RobotLoadError)
+
+
+def test_a_mimic_joint_cannot_be_held_while_its_joint_moves_the_frame(write_urdf) -> None:
+    with pytest.raises(MimicJointError, match="cannot lock mimic joint 'j3' while 'j2'"):
+        Robot.from_urdf(write_urdf(mimic_arm()), lock=["j3"])
 
 
 def test_a_mimic_joint_off_the_chain_is_held(write_urdf) -> None:
