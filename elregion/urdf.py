@@ -298,13 +298,12 @@ def check_structure(where: Path, root: ET.Element) -> None:
     names = {str(link.get("name")) for link in links}
     parent_of: dict[str, tuple[str, ET.Element]] = {}
     for joint in joints:
-        _check_joint(where, joint, names)
-        child = str(joint.find("child").get("link"))  # type: ignore[union-attr]
+        parent, child = _check_joint(where, joint, names)
         if child in parent_of:
             raise MalformedURDF(f"invalid URDF {where}: link {child!r} is the child of two "
                                 f"joints ({parent_of[child][1].get('name')!r}, "
                                 f"{joint.get('name')!r}): not a tree")
-        parent_of[child] = (str(joint.find("parent").get("link")), joint)  # type: ignore
+        parent_of[child] = (parent, joint)
     _check_tree(where, names, parent_of)
     for link in links:
         _check_link(where, link)
@@ -336,18 +335,20 @@ def _check_tree(where: Path, names: set[str], parent_of: dict[str, tuple[str, ET
                             f"base link {roots[0]!r}: their joints form a cycle")
 
 
-def _check_joint(where: Path, joint: ET.Element, links: set[str]) -> None:
+def _check_joint(where: Path, joint: ET.Element, links: set[str]) -> tuple[str, str]:
+    """Check one ``<joint>``; return its parent and child links."""
     name, kind = joint.get("name"), joint.get("type")
     what = f"joint {name!r}"
     if kind not in _JOINT_TYPES:
         raise MalformedURDF(f"invalid URDF {where}: {what} has type {kind!r}; valid types "
                             f"are {', '.join(_JOINT_TYPES)}")
+    ends = []
     for end in ("parent", "child"):
         element = joint.find(end)
-        link = None if element is None else element.get("link")
-        if link not in links:
-            raise MalformedURDF(f"invalid URDF {where}: {what} has {end} link {link!r}, which "
-                                "is not a <link> of the file")
+        ends.append(None if element is None else element.get("link"))
+        if ends[-1] not in links:
+            raise MalformedURDF(f"invalid URDF {where}: {what} has {end} link {ends[-1]!r}, "
+                                "which is not a <link> of the file")
     _check_numbers(where, joint, what)
     limit = joint.find("limit")
     for attr in ("effort", "velocity") if limit is not None else ():
@@ -367,20 +368,22 @@ def _check_joint(where: Path, joint: ET.Element, links: set[str]) -> None:
         if lo > hi:
             raise MalformedURDF(f"invalid URDF {where}: {what} has limits lower = {lo:g} > "
                                 f"upper = {hi:g}")
+    return str(ends[0]), str(ends[1])
 
 
 def _check_link(where: Path, link: ET.Element) -> None:
+    """Check one ``<link>``: its numbers, inertial and geometries."""
     what = f"link {link.get('name')!r}"
     _check_numbers(where, link, what)
     inertial = link.find("inertial")
     if inertial is not None:
-        what += " <inertial>"
+        part = f"{what} <inertial>"
         mass, inertia = inertial.find("mass"), inertial.find("inertia")
         if mass is None or inertia is None:
             missing = "<mass>" if mass is None else "<inertia>"
-            raise MalformedURDF(f"invalid URDF {where}: {what} has no {missing}")
+            raise MalformedURDF(f"invalid URDF {where}: {part} has no {missing}")
         if float(mass.get("value", 0)) < 0:
-            raise MalformedURDF(f"invalid URDF {where}: {what} has mass "
+            raise MalformedURDF(f"invalid URDF {where}: {part} has mass "
                                 f"{float(mass.get('value', 0)):g} < 0 [kg]")
         i = {a: float(inertia.get(a, 0)) for a in _INERTIA}
         matrix = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]],
@@ -389,7 +392,7 @@ def _check_link(where: Path, link: ET.Element) -> None:
         # Exported URDFs carry rounding (TIAGo's antenna: −3.5e−8 kg·m²): refuse only what
         # matters, a negative moment or a clearly indefinite inertia.
         if lowest < -max(1e-2 * float(np.trace(matrix)), 1e-6) or np.any(np.diag(matrix) < 0):
-            raise MalformedURDF(f"invalid URDF {where}: {what} has an inertia that is not "
+            raise MalformedURDF(f"invalid URDF {where}: {part} has an inertia that is not "
                                 f"positive semi-definite (smallest eigenvalue {lowest:.3g} "
                                 "[kg·m²])")
     for kind in ("visual", "collision"):
