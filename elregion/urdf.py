@@ -45,9 +45,9 @@ from elregion.exceptions import (
     URDFTooLarge,
 )
 
-__all__ = ["MAX_JOINTS", "MAX_LINKS", "MAX_URDF_BYTES", "VALIDATIONS", "URDFDocument",
-           "build_model", "build_visual_model", "package_dirs", "read_urdf",
-           "validate_with_yourdfpy"]
+__all__ = ["MAX_JOINTS", "MAX_LINKS", "MAX_URDF_BYTES", "MOVING_TYPES", "VALIDATIONS",
+           "URDFDocument", "build_document_model", "build_model", "build_visual_model",
+           "check_structure", "package_dirs", "read_urdf", "validate_with_yourdfpy"]
 
 MAX_URDF_BYTES = 32 * 2**20
 MAX_LINKS = 1000
