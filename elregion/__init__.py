@@ -16,10 +16,13 @@ from elregion.exceptions import (
     InvalidOutputPath,
     InvalidParameter,
     MalformedURDF,
+    MasslessLink,
+    MimicJointError,
     NoActuatedJoints,
     RobotLoadError,
     UnknownRobot,
     URDFNotFound,
+    URDFTooLarge,
 )
 
 # The rest is imported on first use (PEP 562), so that ``import elregion`` — and the command
@@ -82,6 +85,8 @@ __all__ = [
     "InvalidOutputPath",
     "InvalidParameter",
     "MalformedURDF",
+    "MasslessLink",
+    "MimicJointError",
     "NoActuatedJoints",
     "Output",
     "Region",
@@ -95,6 +100,7 @@ __all__ = [
     "TaskSpaceRegion",
     "Terms",
     "URDFNotFound",
+    "URDFTooLarge",
     "UnknownRobot",
     "__version__",
     "apply_overrides",

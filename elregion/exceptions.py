@@ -131,12 +131,16 @@ class UnknownRobot(ElregionError, LookupError):
     Attributes:
         name: The requested name.
         names: The names that exist.
+        suggestions: The closest of them.
     """
 
-    def __init__(self, name: str, names: Sequence[str]) -> None:
+    def __init__(self, name: str, names: Sequence[str],
+                 suggestions: Sequence[str] = ()) -> None:
         self.name = name
         self.names = list(names)
-        super().__init__(f"unknown robot {short(name)}; known robots are: "
+        self.suggestions = list(suggestions)
+        hint = f" (did you mean {' or '.join(self.suggestions)}?)" if self.suggestions else ""
+        super().__init__(f"unknown robot {short(name)}{hint}; known robots are: "
                          f"{_listing(self.names, 80)}")
 
     def __str__(self) -> str:

@@ -23,14 +23,13 @@ import pinocchio as pin
 
 from elregion import urdf
 from elregion.exceptions import (
-    FloatingBaseError,
     FrameNotFound,
     InvalidParameter,
     MasslessLink,
     NoActuatedJoints,
-    UnknownRobot,
 )
 from elregion.resources import bundled_robots
+from elregion.robot_names import known_robot_names
 from elregion.task_space import (
     TaskSpace,
     axis_rows,
@@ -74,13 +73,6 @@ class Terms(NamedTuple):
     M: np.ndarray | None
     C: np.ndarray | None
     G: np.ndarray | None
-
-
-def known_robot_names() -> list[str]:
-    """Names accepted by :meth:`Robot.from_name`: bundled robots, then example-robot-data's."""
-    from example_robot_data.robots_loader import ROBOTS
-
-    return sorted(bundled_robots()) + sorted(ROBOTS)
 
 
 def _finite_range(lo: float, hi: float, revolute: bool) -> tuple[float, float]:
@@ -310,41 +302,15 @@ class Robot:
             UnknownRobot: The name is not known (the message lists the known names).
             FloatingBaseError: The robot is a floating-base robot (legged, humanoid, ...).
         """
+        from elregion.robot_names import example_robot, resolve_name
+
+        name = resolve_name(name)
         bundled = bundled_robots()
         if name in bundled:
             robot = cls.from_urdf(bundled[name], frame=frame, task=task, lock=lock, length=length)
             robot.name = name
             return robot
-        from example_robot_data import getModelPath
-        from example_robot_data.robots_loader import ROBOTS
-
-        if name not in ROBOTS:
-            raise UnknownRobot(name, known_robot_names())
-        loader = ROBOTS[name]
-        if loader.free_flyer:
-            raise FloatingBaseError(
-                f"example-robot-data robot {name!r} has a floating base; elregion supports "
-                "fixed-base robots (e.g. ur5, panda, kinova, z1)"
-            )
-        if not loader.urdf_filename:
-            raise UnknownRobot(name, known_robot_names())
-        rel = os.path.join(loader.path, loader.urdf_subpath, loader.urdf_filename)
-        model_dir = getModelPath(rel)
-        doc = urdf.read_urdf(Path(model_dir) / rel)
-        full, uncoupled = urdf.build_document_model(doc)
-        q_ref = None
-        if loader.srdf_filename:
-            srdf = Path(model_dir) / loader.path / loader.srdf_subpath / loader.srdf_filename
-            try:
-                pin.loadReferenceConfigurations(full, str(srdf), False)
-                refs = full.referenceConfigurations
-                key = loader.ref_posture or "default"
-                if key in refs:
-                    q_ref = np.array(refs[key])
-                elif "half_sitting" in refs:  # pragma: no cover - humanoids are floating anyway
-                    q_ref = np.array(refs["half_sitting"])
-            except RuntimeError:  # an SRDF without reference postures
-                q_ref = None
+        doc, full, uncoupled, q_ref = example_robot(name)
         robot = cls._from_document(doc, full, uncoupled, frame=frame, task=task, lock=lock,
                                    length=length, q_reference=q_ref)
         robot.name = name
