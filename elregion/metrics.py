@@ -34,7 +34,7 @@ import math
 
 import numpy as np
 
-__all__ = ["METRICS", "RMSE_WINDOW_START_S", "SETTLING_BAND", "compute_metrics",
+__all__ = ["INTEGER_METRICS", "METRICS", "RMSE_WINDOW_START_S", "SETTLING_BAND", "compute_metrics",
            "metrics_from_arrays", "window_start"]
 
 RMSE_WINDOW_START_S = 5.0
@@ -60,6 +60,8 @@ METRICS = (
     "diverged",
 )
 """The keys of :func:`metrics_from_arrays`, in the order tables and CSV columns use."""
+INTEGER_METRICS = ("region_entries",)
+"""The metrics that are counts (whole numbers); the rest are floats, or ``diverged``."""
 
 
 def _finite(v: float | None) -> float | None:

@@ -44,7 +44,7 @@ def _assert_nothing_written(tmp_path: Path, keep: tuple[str, ...] = ()) -> None:
         (["--urdf", "{floating}"], "floating joint"),
         (["--urdf", "{fixed}"], "no actuated joint"),
         (["--frame", "hand"], "unknown frame 'hand'; frames are:"),
-        (["--robot", "ur55"], "unknown robot 'ur55'; known robots are:"),
+        (["--robot", "ur55"], "unknown robot 'ur55' (did you mean ur5?); known robots are:"),
         (["--config", "{tmp}/none.yaml"], "config file not found"),
         (["--config", "{malformed}"], "malformed YAML"),
         (["--config", "{unknown_key}"], "unknown key 'gamma'"),

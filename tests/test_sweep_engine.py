@@ -136,8 +136,8 @@ def test_sweep_rows_statuses_and_csv(full) -> None:
     assert all(r["status"] == "ok" and r["error"] == "" for r in ok)
     assert all(r["diverged_at_s"] is None and r["diverged"] is False for r in ok)
     assert all(finite(r[k]) for r in ok for k in METRICS if k not in (
-        "diverged", "exit_singular_region_s", "orientation_rmse_rad",
-        "orientation_max_error_rad"))
+        "diverged", "exit_singular_region_s", "first_exit_singular_region_s", "region_entries",
+        "theta_settling_s", "orientation_rmse_rad", "orientation_max_error_rad"))
     assert all(r["orientation_rmse_rad"] is None for r in ok)  # a position task
     # Common random numbers: sample j has the same seed and start in every setting, within
     # the spread of the scenario's q0 = [-0.5, 0.05].

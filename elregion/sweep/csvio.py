@@ -32,7 +32,7 @@ from typing import Any
 
 from elregion.exceptions import InvalidOutputPath
 from elregion.io import atomic_path, write_json
-from elregion.metrics import METRICS
+from elregion.metrics import INTEGER_METRICS, METRICS
 from elregion.sweep.definition import FORMAT_VERSION, SweepDefinition
 from elregion.sweep.grid import json_value
 from elregion.sweep.rows import FINISHED, columns
@@ -82,7 +82,12 @@ def _parse_row(raw: dict[str, str], definition: SweepDefinition,
         row["seed"] = int(raw["seed"])
         row["q0_rad"] = [float(v) for v in json.loads(raw["q0_rad"])]
         for key in METRICS:
-            row[key] = (raw[key] == "true") if key == "diverged" else _float_cell(raw[key])
+            if key == "diverged":
+                row[key] = raw[key] == "true"
+            elif key in INTEGER_METRICS:
+                row[key] = None if raw[key] == "" else int(raw[key])
+            else:
+                row[key] = _float_cell(raw[key])
         row["diverged_at_s"] = _float_cell(raw["diverged_at_s"])
         row["run_time_s"] = float(raw["run_time_s"])
         row["status"], row["error"] = raw["status"], raw["error"]

@@ -22,7 +22,7 @@ SYMLOG_FACTOR = 50.0
 """An axis turns symmetric-log when its data exceed this many times their typical size."""
 
 # Channels that have a figure of their own (the rest go to channels.png).
-_DRAWN_CHANNELS = ("coefficients", "k_p", "k_x", "theta_norm")
+_DRAWN_CHANNELS = ("coefficients", "k_p", "k_x", "theta_norm", "theta")  # Θ̂: as ‖Θ̂‖
 
 _KIND_COLOR = {"external": "tab:red", "internal": "tab:orange"}
 _REGION_SHADE = dict(color="tab:red", alpha=0.22, lw=0)
