@@ -56,8 +56,8 @@ presets:
       approximator: per_joint      # one 6-set basis per joint instead of 6^(2n) rules
       inputs: q
       sets: 6
-      alpha_dot: filtered          # α̇1 of (41) by a low-passed difference (paper: unstated)
-      alpha_dot_filter: 0.01       # [s] its time constant
+      alpha_dot: reference         # α̇1 of (41) taken as q̈_d (paper: unstated); differencing
+                                   # α1 turns every switch of the push into a torque spike
       tuning_filter: 0.02          # [s] low-pass of the tuned β/η, k_p, k_x: they depend on
                                    # velocities and otherwise close a fast, chattering loop
 

@@ -85,9 +85,17 @@ class RegionParams:
                           "measurement noise (ρ ≈ 4e-4 for 1e-4 rad on the Panda) cannot flip it "
                           "at the set (0: always re-read) [-]",
                           lo=0, hi=1.0)
+    pull_yields: bool = param(True, "bool", "inside a singular region the task pull loses its "
+                              "part that would drive the arm further in, so the push leaves at "
+                              "once (non-redundant arms; false: the paper's sum of both)")
     tuning: str = param("region", "str", "fuzzy tuning of beta/eta: off, tables (Tables I/II on "
                      "q_j and its rate), region (normalised distance and approach rate)",
                      choices=("off", "tables", "region"))
+    tuning_band: Any = param([1.0, 1.05], "pair", "region tuning: the band of ρ (in units of "
+                             "the radius b) that the tuner's distance sets span, at the set "
+                             "(0) to far (1): [0, 1 + push_margin] spreads them over the whole "
+                             "region; the default, around the boundary, is where the push and "
+                             "the pull meet")
     beta: float = param(10.0, "float", "beta when tuning is off [-]", lo=0, lo_open=True)
     eta: float = param(10.0, "float", "eta when tuning is off [-]", lo=0, lo_open=True)
     beta_max: float = param(10.0, "float", "largest beta/eta of the fuzzy tuner [-]", lo=0,
@@ -150,6 +158,9 @@ class AFRBCParams:
     ff_sigma_threshold: float = param(0.05, "float", "resolved: σ_min below which J# is damped [m]",
                                    lo=0, lo_open=True)
     ff_lambda_max: float = param(0.05, "float", "resolved: largest damping of J# [m]", lo=0)
+    error_rate: float = param(5.0, "float", "resolved: rate λ_e at which the task error is "
+                              "closed at the velocity level, v0 = J#(ẋ_d − λ_e Δx) [1/s] (0: the "
+                              "pull alone corrects it)", lo=0)
     alpha1_eps: float = param(0.1, "float", "regularisation ε of (33) [(rad/s)²]: the correction "
                            "is damped where |A1| < √ε, where it is ill-conditioned", lo=0,
                            lo_open=True)
@@ -166,10 +177,24 @@ class AFRBCParams:
     dq_range: Any = param([-1.0, 1.0], "pair", "[lo, hi] of the q̇ sets [rad/s]")
     basis_sigma: float | None = param(None, "float", "Gaussian width of the sets (null: spacing)",
                                    lo=0, lo_open=True, nullable=True)
-    alpha_dot: str = param("filtered", "str", "α̇1 for the nominal feedforward: filtered "
+    alpha_dot: str = param("reference", "str", "α̇1 for the nominal feedforward: filtered "
                         "(differentiated α1, low-passed) or reference (q̈_d)",
                         choices=("filtered", "reference"))
     alpha_dot_filter: float = param(0.01, "float", "time constant of the α̇1 filter [s]", lo=0)
+    velocity_filter: float = param(0.005, "float", "measurement filter: time constant τ_v of "
+                                   "the low-pass on the measured q̇ [s] (0: none)", lo=0,
+                                   hi=1.0)
+    position_bandwidth: float = param(15.0, "float", "measurement filter: rate ω_q at which q̂ "
+                                      "is pulled to the measured q [1/s] (inf: the measured q "
+                                      "as is)", lo=0, lo_open=True, inf=True)
+    torque_budget: bool = param(True, "bool", "scale the push and pull (A1) so that, on top of "
+                                "what holding the arm costs (Ĝ + Θ̂ᵀξ), a start at rest "
+                                "commands at most the torque limits less the reserve")
+    torque_reserve: float = param(0.2, "float", "share of each torque limit kept out of the "
+                                  "push and pull's budget, for damping and disturbances [-]",
+                                  lo=0, hi=0.9)
+    torque_guard: bool = param(True, "bool", "scale the corrective torque (direction kept) "
+                               "whenever the command would exceed a torque limit")
     tuning_filter: float = param(0.02, "float", "time constant of a low-pass on the tuned β/η, "
                               "k_p, k_x [s] (0: none). They depend on velocities, so unfiltered "
                               "they close a fast, high-gain velocity loop that chatters at 1 kHz",

@@ -46,9 +46,10 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from elregion.controllers.afrbc.approximator import Approximator
-from elregion.controllers.afrbc.push import RegionPushes, push_norm
+from elregion.controllers.afrbc.push import PushResult, RegionPushes, push_norm
 from elregion.controllers.afrbc.state import AFRBCState, AFRBCUpdate, lowpass
 from elregion.controllers.base import Channel, Controller, Output
+from elregion.controllers.observer import MeasurementFilter
 from elregion.fuzzy import kp_system, kx_system
 from elregion.params import AFRBCParams, RegionParams, TaskSpaceParams, per_joint
 from elregion.potentials import task_pull
@@ -113,6 +114,19 @@ class AFRBC(Controller):
         else:
             self.Lambda = per_joint(params.Lambda, n, "afrbc.Lambda")
         self.redundant = n > model.task.dim
+        self.measurement_filter = MeasurementFilter(params.velocity_filter,
+                                                    params.position_bandwidth)
+        # Without a velocity filter there is nothing to predict for.
+        self.predict = params.velocity_filter > 0
+        # The torque budget: what the push and pull may command on top of holding the arm.
+        finite = bool(np.all(np.isfinite(self.torque_limit)))
+        self.budget = (1.0 - params.torque_reserve) * self.torque_limit \
+            if params.torque_budget and finite else None
+        self._budget_floor = 0.05 * self.torque_limit
+        # On a redundant arm the push acts in the task's null space: the task keeps priority.
+        self._yield = region_params.pull_yields and not self.redundant
+        self._push_band = max(1.0 - 1.0 / (1.0 + region_params.push_margin), 1e-6)
+        self.guard = params.torque_guard and finite
         self.pushes = RegionPushes(regions, region_params, n,
                                    full_external=self.redundant and params.external_push == "full",
                                    tuning_filter=params.tuning_filter)
@@ -147,6 +161,10 @@ class AFRBC(Controller):
             "alpha1": Channel((n,), "rad/s", "virtual control α1 of (33)",
                               tuple(model.joint_names)),
             "s": Channel((), "-", "s = Δε_xᵀẋ_d of (33)"),
+            "budget_scale": Channel((), "-", "share of the pull's torque kept when it was fitted, "
+                                    "after the push, into the torque budget (1: untouched)"),
+            "torque_guard": Channel((), "-", "factor on the corrective torque that kept the "
+                                    "command within the limits (1: untouched)"),
         }
         if self.approximator is not None and \
                 self.approximator.rows * n <= self.THETA_LOG_LIMIT:
@@ -172,7 +190,8 @@ class AFRBC(Controller):
         return AFRBCState(t=math.nan, theta=theta, coefficients=np.full(r, math.nan),
                           k_p=math.nan, k_x=np.full(len(self.task_regions), math.nan),
                           alpha1=np.full(n, math.nan), alpha1_dot=np.zeros(n),
-                          side=np.zeros((r, n)))
+                          side=np.zeros((r, n)), q_hat=np.full(n, math.nan),
+                          v_hat=np.zeros(n), a_hat=np.zeros(n), d_hat=np.zeros(n))
 
     def advance(self, state: AFRBCState, out: Output, dt: float) -> AFRBCState:
         """Θ̂ integrated over ``dt`` [s] (explicit Euler, clipped to its box); filters kept."""
@@ -181,7 +200,8 @@ class AFRBC(Controller):
         if u.theta_rate is not None and self.approximator is not None:
             theta = self.approximator.integrate(theta, u.theta_rate, dt)
         return AFRBCState(t=u.t, theta=theta, coefficients=u.coefficients, k_p=u.k_p,
-                          k_x=u.k_x, alpha1=u.alpha1, alpha1_dot=u.alpha1_dot, side=u.side)
+                          k_x=u.k_x, alpha1=u.alpha1, alpha1_dot=u.alpha1_dot, side=u.side,
+                          q_hat=u.q_hat, v_hat=u.v_hat, a_hat=u.a_hat, d_hat=u.d_hat)
 
     # -------------------------------------------------------------- the law
     def compute(self, t: float, q: np.ndarray, dq: np.ndarray, state: AFRBCState,
@@ -190,6 +210,9 @@ class AFRBC(Controller):
         model, p, tp = self.model, self.p, self.tp
         ref = self.reference(t) if ref is None else ref
         h = t - state.t if not math.isnan(state.t) else 0.0
+        # The law works on the filtered measurement (observer.py); the raw one only feeds it.
+        q, dq, d_hat = self.measurement_filter(state.q_hat, state.v_hat, state.d_hat,
+                                               state.a_hat, q, dq, h)
         terms = model.update(q, dq, dynamics=self.use_nominal or self.K2_matrix,
                              jacobian_dot=False)
         J = terms.J
@@ -219,16 +242,38 @@ class AFRBC(Controller):
             eps_x = eps_x * (tp.pull_max / size)
             task_term = task_term * (tp.pull_max / size)
 
-        # A1 (34); for a redundant robot the push and the posture act in the task's null space.
+        # The fuzzy residual first: with Ĝ it is what holding the arm costs (the budget below).
+        rate = None
+        residual = np.zeros(model.n)
+        xi = None
+        if self.approximator is not None:
+            xi = self.approximator.basis(q, dq)
+            residual = self.approximator.estimate(state.theta, xi)
+
+        # A1 (34) = push part + pull part; for a redundant robot the push and the posture act in
+        # the task's null space.
         if self.redundant:
             JJt = J @ J.T
             JJt[self._diag_m] += p.null_damping**2
             N_proj = self._eye_n - J.T @ np.linalg.solve(JJt, J)
-            A1 = task_term + N_proj @ (pushes.push + p.posture_gain * (q - ref.q_d))
+            push_part = N_proj @ (pushes.push + p.posture_gain * (q - ref.q_d))
             if pushes.full is not None:
-                A1 += pushes.full
+                push_part = push_part + pushes.full
         else:
-            A1 = pushes.push + task_term
+            push_part = pushes.push
+        if self._yield:
+            # Inside a region the push has priority: the pull loses its part that would drive
+            # the arm further in (its motion is −pull), so the arm leaves at once instead of
+            # fighting; in the push band beyond b it acts whole and the arm rests where push
+            # and pull balance.
+            task_term = -self._without_inward(-task_term, pushes, band=True)
+        budget_scale = 1.0
+        if self.budget is not None:
+            push_part, task_term, budget_scale = self._fit_budget(
+                push_part, task_term, residual if terms.G is None else residual + terms.G,
+                terms.M)
+            eps_x = eps_x * budget_scale  # for s of (33): the pull's size, roughly
+        A1 = push_part + task_term
 
         # Virtual control α1 (33).
         s = float(eps_x @ ref.dx_d)
@@ -238,7 +283,8 @@ class AFRBC(Controller):
         elif p.alpha1 == "simple":
             v = ref.dq_d
         else:
-            v0 = ref.dq_d if p.alpha1 == "projected" else self._resolved_rate(J, ref)
+            v0 = ref.dq_d if p.alpha1 == "projected" else self._resolved_rate(J, ref, dx,
+                                                                              pushes)
             v = v0 + A1 * ((s - float(A1 @ v0)) / (a2 + p.alpha1_eps))
         alpha1 = v - A1
         z2 = dq - alpha1
@@ -253,10 +299,8 @@ class AFRBC(Controller):
                 ff = terms.M @ alpha1_dot + terms.C @ alpha1 + terms.G
         else:
             ff = np.zeros(model.n)
-        rate = None
-        if self.approximator is not None:
-            xi = self.approximator.basis(q, dq)
-            ff += self.approximator.estimate(state.theta, xi)
+        if xi is not None:
+            ff += residual
             rate = self.approximator.rate(state.theta, xi, z2)
 
         if p.boundary_layer > 0:
@@ -265,6 +309,15 @@ class AFRBC(Controller):
             robust = self.Lambda * np.sign(z2)
         damping = p.K2_bandwidth * (terms.M @ z2) if self.K2_matrix else self.K2 * z2
         tau_raw = -A1 - damping + ff - robust
+        guard = 1.0
+        if self.guard:
+            tau_raw, guard = self._within_limits(tau_raw, residual if terms.G is None
+                                                 else residual + terms.G)
+        tau = self.saturate(tau_raw)
+        # The acceleration the model expects from the torque sent, for the next sample's filter
+        # (the learned residual Θ̂ᵀξ stands for what the nominal model misses).
+        a_hat = model.forward_dynamics(q, dq, tau - residual) if self.predict else \
+            state.a_hat
         log = {
             "coefficients": pushes.coefficients,
             "k_p": k_p,
@@ -277,11 +330,95 @@ class AFRBC(Controller):
             "alpha1": alpha1,
             "s": s,
             "theta": state.theta,
+            "budget_scale": budget_scale,
+            "torque_guard": guard,
         }
         update = AFRBCUpdate(t=t, theta_rate=rate, coefficients=pushes.filtered, k_p=k_p_state,
                              k_x=k_x_state, alpha1=alpha1, alpha1_dot=alpha1_dot,
-                             side=pushes.side)
-        return Output(self.saturate(tau_raw), tau_raw, log, update)
+                             side=pushes.side, q_hat=q, v_hat=dq, a_hat=a_hat,
+                             d_hat=d_hat)
+        return Output(tau, tau_raw, log, update)
+
+    def _without_inward(self, motion: np.ndarray, pushes: PushResult, *,
+                        band: bool) -> np.ndarray:
+        """``motion`` without its part that would take the arm further into a region.
+
+        ``motion`` is a joint velocity (or, with a minus sign, the pull, whose motion is −pull;
+        pass −pull). With ``band`` the part is removed only inside the singular region itself
+        (fully below ρ = 0.9, fading to none at ρ = 1), else wherever the push acts (ρ < 1 of
+        the controller's larger region: fully at ρ = 1, fading to none at its edge
+        1 + push_margin). The fades keep the result continuous: a switch at an edge, with the
+        arm resting near it, chattered at 1 kHz.
+        """
+        grow = 1.0 + self.rp.push_margin
+        for rho, grad in zip(pushes.rho, pushes.side):
+            if band:
+                depth = (1.0 - rho * grow) / 0.1  # 1 at ρ_b = 0.9, 0 at ρ_b = 1
+            else:
+                depth = (1.0 - rho) / self._push_band  # 1 at ρ_b = 1, 0 at 1 + push_margin
+            if depth <= 0.0:
+                continue
+            norm = math.sqrt(float(grad @ grad))
+            if norm == 0.0:
+                continue
+            inward = -float(motion @ grad) / norm  # > 0: towards the set
+            if inward > 0.0:
+                w = 1.0 if depth >= 1.0 else depth * depth * (3.0 - 2.0 * depth)
+                motion = motion + (w * inward / norm) * grad
+        return motion
+
+    def _torque_image(self, velocity: np.ndarray, M: np.ndarray | None) -> np.ndarray:
+        """(I + K2) w [N·m]: what a part w of A1 commands at rest (τ = −A1 − K2 z2, z2 = A1)."""
+        if self.K2_matrix:
+            return velocity + self.p.K2_bandwidth * (M @ velocity)
+        return velocity + self.K2 * velocity
+
+    def _from_image(self, image: np.ndarray, M: np.ndarray | None) -> np.ndarray:
+        """The w whose torque image is ``image`` (the inverse of :meth:`_torque_image`)."""
+        if self.K2_matrix:
+            return np.linalg.solve(self._eye_n + self.p.K2_bandwidth * M, image)
+        return image / (1.0 + self.K2)
+
+    def _fit_budget(self, push: np.ndarray, pull: np.ndarray, static: np.ndarray,
+                    M: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, float]:
+        """The push, then the pull, fitted into the torque budget left by holding the arm.
+
+        The push keeps the arm out of a region and comes first: scaled as a whole (its
+        direction is the way out). The pull gets what remains on each joint, clipped joint by
+        joint, so that a joint the push fills does not stop the pull on the others, and the
+        result changes continuously. Returns the push, the pull and the share of the pull's
+        torque image that was kept (1: untouched).
+        """
+        room = np.maximum(self.budget - np.abs(static), self._budget_floor)
+        image = self._torque_image(push, M)
+        peak = float(np.max(np.abs(image) / room))
+        if peak > 1.0:
+            push = push / peak
+            image = image / peak
+        pull_image = self._torque_image(pull, M)
+        kept = np.clip(image + pull_image, -room, room) - image
+        if np.array_equal(kept, pull_image):
+            return push, pull, 1.0
+        size = float(np.linalg.norm(pull_image))
+        share = float(np.linalg.norm(kept)) / size if size > 0 else 1.0
+        return push, self._from_image(kept, M), share
+
+    def _within_limits(self, tau: np.ndarray, static: np.ndarray) -> tuple[np.ndarray, float]:
+        """τ with its part beyond ``static`` scaled (direction kept) to fit the torque limits.
+
+        The last guard of the torque budget: the caps above keep a start inside a region within
+        the limits, this keeps anything else (a disturbance, a model error) there too, by one
+        factor for every joint rather than by clipping each joint, which would turn the torque.
+        """
+        over = np.abs(tau) > self.torque_limit
+        if not over.any():
+            return tau, 1.0
+        corrective = tau - static
+        limit = np.where(corrective >= 0, self.torque_limit, -self.torque_limit)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            room = np.where(corrective != 0, (limit - static) / corrective, np.inf)
+        scale = float(np.clip(np.min(room), 0.0, 1.0))
+        return static + scale * corrective, scale
 
     def _task_region_gains(self, x_pos: np.ndarray, v_pos: np.ndarray, h: float,
                            filtered: np.ndarray) -> tuple[list[float], np.ndarray]:
@@ -312,11 +449,18 @@ class AFRBC(Controller):
         k = h / (self.p.alpha_dot_filter + h)
         return state.alpha1_dot + ((alpha1 - state.alpha1) * (k / h) - state.alpha1_dot * k)
 
-    def _resolved_rate(self, J: np.ndarray, ref: Reference) -> np.ndarray:
-        """v0 = J# ẋ_d (+ the null-space part of q̇_d), J# damped near singularities.
+    def _resolved_rate(self, J: np.ndarray, ref: Reference, dx: np.ndarray,
+                       pushes: PushResult) -> np.ndarray:
+        """v0 = J#(ẋ_d − λ_e Δx) (+ the null-space part of q̇_d), J# damped near singularities.
 
         J# = Jᵀ(JJᵀ + λ²I)⁻¹ with λ² = λ_max²(1 − (σ_min/ε)²) below σ_min = ε (Nakamura and
         Chiaverini's variable damping), so v0 stays bounded at a singular configuration.
+
+        λ_e (``error_rate``) closes the loop on the task error at the velocity level, in every
+        task direction alike. The pull Jᵀ∂P_x/∂x alone corrects an offset at a rate ∝ σ², which
+        near a singular region is seconds (on the exoskeleton, 5.7 mm left after the arm was
+        held out of the region took 3 s to go). Inside a region the part of this correction
+        that would drive the arm further in is removed, as for the pull: there the push decides.
         """
         p = self.p
         JJt = J @ J.T
@@ -330,14 +474,23 @@ class AFRBC(Controller):
         if sigma_min < p.ff_sigma_threshold:
             lam2 = p.ff_lambda_max**2 * (1.0 - (sigma_min / p.ff_sigma_threshold) ** 2)
         JJt[self._diag_m] += lam2
+        target = ref.dx_d
+        correction = None
+        if p.error_rate > 0:
+            correction = -p.error_rate * dx
+            target = np.stack([ref.dx_d, correction], axis=1)
         if JJt.shape[0] == 2:
             a, c = a + lam2, c + lam2
             det = a * c - b * b
-            x0, x1 = float(ref.dx_d[0]), float(ref.dx_d[1])
-            w = np.array([(c * x0 - b * x1) / det, (a * x1 - b * x0) / det])
+            w = np.array([(c * target[0] - b * target[1]) / det,
+                          (a * target[1] - b * target[0]) / det])
         else:
-            w = np.linalg.solve(JJt, ref.dx_d)
-        v0 = J.T @ w
+            w = np.linalg.solve(JJt, target)
+        rates = J.T @ w
+        if correction is None:
+            v0 = rates
+        else:
+            v0 = rates[:, 0] + self._without_inward(rates[:, 1], pushes, band=False)
         if self.redundant:
             J_pinv_J = J.T @ np.linalg.solve(JJt, J)
             v0 = v0 + ref.dq_d - J_pinv_J @ ref.dq_d

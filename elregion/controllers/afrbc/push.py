@@ -66,7 +66,17 @@ def make_tuner(region: Region, params: RegionParams) -> Tuner:
         return lambda q, dq, rho, approach: float(table_ii_system(
             wrap_angle(q[j] - c + np.pi), dq[j]))
     tuner = RegionTuner(region.kind, rate_scale=params.rate_scale, out_max=params.beta_max)
-    return lambda q, dq, rho, approach: float(tuner(rho, approach))
+    # The tuner's distance universe [0, 1] is the band [lo, hi] of ρ in units of b: where the
+    # arm is when the push and the pull meet (not deep inside, where it should never be).
+    lo, hi = params.tuning_band
+    grow = 1.0 + params.push_margin  # the controller's regions have radius (1 + margin)·b
+    span = hi - lo
+
+    def coefficient(q: np.ndarray, dq: np.ndarray, rho: float, approach: float) -> float:
+        x = (rho * grow - lo) / span
+        return float(tuner(x if x > 0.0 else 0.0, approach))
+
+    return coefficient
 
 
 class RegionPushes:

@@ -28,6 +28,10 @@ class AFRBCState:
         alpha1: α1 of the last sample [rad/s] (NaN before the first), shape (n,).
         alpha1_dot: Filtered α̇1 [rad/s²], shape (n,).
         side: Push direction each region used at the last sample (zero row: none), shape (r, n).
+        q_hat: Filtered joint positions [rad] (NaN before the first sample), shape (n,).
+        v_hat: Filtered joint velocities [rad/s], shape (n,).
+        a_hat: Acceleration the model expects from the last torque sent [rad/s²], shape (n,).
+        d_hat: What the filter finds the model gets wrong in the acceleration [rad/s²], (n,).
     """
 
     t: float
@@ -38,6 +42,10 @@ class AFRBCState:
     alpha1: np.ndarray
     alpha1_dot: np.ndarray
     side: np.ndarray
+    q_hat: np.ndarray
+    v_hat: np.ndarray
+    a_hat: np.ndarray
+    d_hat: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -47,8 +55,8 @@ class AFRBCUpdate:
     Attributes:
         t: The sample's time [s].
         theta_rate: dΘ̂/dt of (43) with the projection applied, shape (R, n), or None.
-        coefficients, k_p, k_x, alpha1, alpha1_dot, side: The filters' and memories' values
-            after this sample (see :class:`AFRBCState`).
+        coefficients, k_p, k_x, alpha1, alpha1_dot, side, q_hat, v_hat, a_hat, d_hat: The
+            filters' and memories' values after this sample (see :class:`AFRBCState`).
     """
 
     t: float
@@ -59,6 +67,10 @@ class AFRBCUpdate:
     alpha1: np.ndarray
     alpha1_dot: np.ndarray
     side: np.ndarray
+    q_hat: np.ndarray
+    v_hat: np.ndarray
+    a_hat: np.ndarray
+    d_hat: np.ndarray
 
 
 def lowpass(last: float, value: float, h: float, time_constant: float) -> float:
