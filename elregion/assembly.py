@@ -18,6 +18,7 @@ from elregion.controllers.base import Controller
 from elregion.discovery import find_singular_sets
 from elregion.exceptions import InvalidParameter
 from elregion.params import field_meta, per_joint
+from elregion.plants import Plant, check_plant_params, make_plant
 from elregion.regions import Region, TaskSpaceRegion, make_regions, task_regions_of
 from elregion.registry import ControllerContext, controller_spec
 from elregion.robot import Robot
@@ -46,6 +47,8 @@ class Setup:
         q0: Initial joint positions [rad], shape (n,).
         dq0: Initial joint velocities [rad/s], shape (n,).
         torque_limit: Applied torque limits [N·m], shape (n,).
+        plant: What :func:`elregion.sim.simulate` steps (:mod:`elregion.plants`), built from
+            ``robot`` and ``scenario.plant`` (None: simulate builds it).
     """
 
     scenario: Scenario
@@ -61,6 +64,7 @@ class Setup:
     q0: np.ndarray
     dq0: np.ndarray
     torque_limit: np.ndarray
+    plant: Plant | None = None
 
 
 class DiscoveryCache:
@@ -155,6 +159,7 @@ def check_inputs(robot: Robot, scenario: Scenario) -> _Inputs:
         raise InvalidParameter("dq0", dq0.tolist(), f"{n} values [rad/s], one per joint "
                                f"{robot.joint_names}")
     make_trajectory(robot, scenario.trajectory, center=robot.q_home)
+    check_plant_params(scenario.plant)
     limit = robot.effort if scenario.plant.torque_limit is None else per_joint(
         scenario.plant.torque_limit, n, "plant.torque_limit")
     return _Inputs(q0, dq0, limit)
@@ -176,6 +181,15 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
     scenario = validate_scenario(scenario)
     robot = robot if robot is not None else load_robot(scenario)
     inputs = check_inputs(robot, scenario)
+    # The plant before the search too: a missing MuJoCo or a bad MJCF is refused at once.
+    armature = per_joint(scenario.plant.armature, robot.n, "plant.armature")
+    plant_robot = robot
+    if np.any(armature > 0):
+        plant_robot = robot.with_mass_scale(1.0)  # a copy of the true model, its own data
+        plant_robot.model.armature = armature
+        plant_robot.data = plant_robot.model.createData()
+    plant = make_plant(plant_robot, scenario.plant, dt=scenario.dt,
+                       torque_limit=inputs.torque_limit)
     spec = controller_spec(scenario.controller)
     report = cache.report(robot, scenario) if cache is not None else discover(robot, scenario)
     rp = scenario.regions
@@ -200,12 +214,6 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
     # The controller's model has its own Pinocchio data: it never shares the plant's, and it
     # knows nothing of the plant's armature.
     model = robot.with_mass_scale(1.0 + scenario.mass_error)
-    armature = per_joint(scenario.plant.armature, robot.n, "plant.armature")
-    plant = robot
-    if np.any(armature > 0):
-        plant = robot.with_mass_scale(1.0)  # a copy of the true model, its own data
-        plant.model.armature = armature
-        plant.data = plant.model.createData()
     lo, hi = trajectory.span()
     q_range = np.stack([np.maximum(lo - 0.3, robot.sample_lower),
                         np.minimum(hi + 0.3, robot.sample_upper)], axis=1)
@@ -218,8 +226,9 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
                                 torque_limit=inputs.torque_limit)
     controller = spec.build(context)
     controller.set_trajectory(trajectory)
-    return Setup(scenario, preset, plant, model, report, regions, control_regions,
-                 task_regions, trajectory, controller, q0, inputs.dq0, inputs.torque_limit)
+    return Setup(scenario, preset, plant_robot, model, report, regions, control_regions,
+                 task_regions, trajectory, controller, q0, inputs.dq0, inputs.torque_limit,
+                 plant)
 
 
 def nonsingular_center(robot: Robot, regions: list[Region], clearance: float = 1.5,

@@ -25,6 +25,12 @@ half, and says so in ``rmse_window_s`` (the window's start).
   for every t' up to the end (T: the reference's period). From the controller's ``theta``
   channel (or ``theta_norm``); null for a controller without either, or a run shorter than T;
 * ``min_singularity_measure`` — the smallest s(q) along the run;
+* ``joint_limit_violation_rad`` — the largest amount [rad, or m for a prismatic joint] by which
+  the plant's state went past a joint's position limit, before a hard stop acted
+  (:mod:`elregion.plants`): with ``plant.joint_limits`` on, 0 for a run that never touches a
+  stop, and what one integrator step of h penetrates before the stop acts for one that hits or
+  leans on them (≈ |q̇| h at an impact, ½ |q̈| h² at rest on a stop);
+  with the stops off, the real excursion. Null for a run saved without the plant's record;
 * ``diverged`` — whether the run was stopped by a non-finite or runaway state.
 """
 
@@ -57,6 +63,7 @@ METRICS = (
     "region_entries",
     "theta_settling_s",
     "min_singularity_measure",
+    "joint_limit_violation_rad",
     "diverged",
 )
 """The keys of :func:`metrics_from_arrays`, in the order tables and CSV columns use."""
@@ -66,6 +73,15 @@ INTEGER_METRICS = ("region_entries",)
 
 def _finite(v: float | None) -> float | None:
     return float(v) if v is not None and math.isfinite(v) else None
+
+
+def _largest(excess: np.ndarray | None) -> float | None:
+    """The largest finite entry of ``excess`` (0 for an empty one), or None without it."""
+    if excess is None:
+        return None
+    values = np.asarray(excess, dtype=float)
+    values = values[np.isfinite(values)]
+    return float(values.max()) if values.size else 0.0
 
 
 def window_start(t: np.ndarray) -> float:
@@ -104,7 +120,8 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
                         position_axes: np.ndarray, diverged: bool,
                         orientation_error: np.ndarray | None = None,
                         theta: np.ndarray | None = None,
-                        period: float | None = None) -> dict:
+                        period: float | None = None,
+                        joint_limit_excess: np.ndarray | None = None) -> dict:
     """The metrics from the logged arrays (see the module docstring).
 
     Args:
@@ -121,6 +138,8 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
         orientation_error: Angle of R R_dᵀ [rad] of a pose task, shape (k,), or None.
         theta: The adaptive parameters at each sample, shape (k, ...), or None.
         period: Period of the reference [s] (None: it does not repeat).
+        joint_limit_excess: How far past its limits each joint went at each sample, before a
+            stop acted [rad or m], shape (k, n), or None (the metric is then null).
     """
     k = len(t)
     dt = float(t[1] - t[0]) if k > 1 else 0.0
@@ -164,6 +183,7 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
         "region_entries": entries,
         "theta_settling_s": None if theta is None else _settling(t, theta, period),
         "min_singularity_measure": _finite(np.min(s)),
+        "joint_limit_violation_rad": _largest(joint_limit_excess),
         "diverged": bool(diverged),
     }
 
@@ -177,5 +197,5 @@ def compute_metrics(result) -> dict:
         t=result.t, p=result.p, p_d=result.p_d, tau=result.tau, tau_cmd=result.tau_cmd,
         gravity=result.gravity, s=result.s, rho=result.rho, position_axes=result.position_axes,
         diverged=result.diverged, orientation_error=result.orientation_error, theta=theta,
-        period=result.period,
+        period=result.period, joint_limit_excess=getattr(result, "joint_limit_excess", None),
     )

@@ -210,7 +210,12 @@ class TransposeParams:
 
 @dataclass(frozen=True)
 class PlantParams:
-    """What the controller does not see: friction, disturbance, sensor noise, torque limits."""
+    """What the controller does not see: friction, disturbance, sensor noise, torque limits.
+
+    Also the plant itself (:mod:`elregion.plants`): its engine, hard joint stops, and the
+    options only MuJoCo models (``mjcf``, ``integrator``, ``frictionloss``, ``damping``,
+    ``gear``; null leaves the model's own).
+    """
 
     viscous: Any = param(0.0, "vector", "viscous friction [N·m·s/rad]", lo=0)
     coulomb: Any = param(0.0, "vector", "Coulomb friction [N·m]", lo=0)
@@ -230,6 +235,34 @@ class PlantParams:
     delay: int = param(0, "int", "measurement delay [control samples]: the controller sees "
                        "the state of that many periods ago (the initial state before that)",
                        lo=0, hi=1000)
+    engine: str = param("pinocchio", "str", "what integrates the true dynamics: pinocchio "
+                        "(the articulated-body algorithm) or mujoco (MuJoCo's forward dynamics, "
+                        "from the same URDF; pip install 'elregion[mujoco]')",
+                        choices=("pinocchio", "mujoco"))
+    joint_limits: bool = param(True, "bool", "hard joint stops at the plant's position limits "
+                               "(the URDF's): a step that would carry a joint past one ends on "
+                               "it, and an inelastic impulse (no rebound) removes the velocity "
+                               "into the stop, its reaction shared by the other joints through "
+                               "M(q) (false: the plant moves through its limits)")
+    mjcf: str | None = param(None, "str", "MJCF file of the plant (engine mujoco): its joints "
+                             "must be the controller's, in order (null: built from the URDF)",
+                             nullable=True)
+    integrator: str | None = param(None, "str", "MuJoCo only: rk4 (four stages over MuJoCo's "
+                                   "forward dynamics, friction at every stage) or implicitfast "
+                                   "(MuJoCo's implicit step: joint damping integrated implicitly; "
+                                   "friction from the step's start) (null: rk4)",
+                                   choices=("rk4", "implicitfast"), nullable=True)
+    frictionloss: Any = param(None, "vector", "MuJoCo only: dry joint friction [N·m], a "
+                              "constraint that holds a joint still below it (null: the MJCF's, "
+                              "0 when built from the URDF)", lo=0, nullable=True)
+    damping: Any = param(None, "vector", "MuJoCo only: MuJoCo's joint damping [N·m·s/rad] "
+                         "(implicit under implicitfast; plant.viscous is the same law applied "
+                         "explicitly) (null: the MJCF's, 0 when built from the URDF)", lo=0,
+                         nullable=True)
+    gear: Any = param(None, "vector", "MuJoCo only: gear of each joint's motor: the joint gets "
+                      "gear × the saturated torque, an actuator gain the controller does not "
+                      "know [-] (null: the MJCF's, 1 when built from the URDF, whose motors' "
+                      "ctrlrange are the torque limits)", lo=0, lo_open=True, nullable=True)
 
 
 @dataclass(frozen=True)

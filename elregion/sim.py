@@ -1,11 +1,12 @@
 """The closed-loop simulator: a controller against the URDF's true dynamics.
 
-The plant is Pinocchio's articulated-body algorithm on the true model, integrated with RK4 at
-the control period (``plant.substeps`` RK4 steps per period), the torque held between samples.
-The controller sees a model with a configurable mass error and noisy measurements; the plant
-adds viscous and smooth Coulomb friction, an external torque τ_e and the torque limits. A
-non-finite state or torque stops the run: the result keeps everything up to that sample and says
-``diverged``.
+The plant (:mod:`elregion.plants`: Pinocchio's articulated-body algorithm or MuJoCo, on the
+true model) is stepped one control period at a time, the torque held between samples; it adds
+viscous and smooth Coulomb friction, an external torque τ_e and the hard joint stops, and
+reports how far past its limits each joint went. The controller sees a model with a
+configurable mass error and noisy, possibly delayed measurements; the simulator saturates its
+torque at the limits. A non-finite state or torque stops the run: the result keeps everything
+up to that sample and says ``diverged``.
 
 :func:`simulate` runs the pieces :func:`elregion.assembly.build` made and returns a frozen
 :class:`SimulationResult`, which plots, HTML export and the CLI only read. The simulator knows
@@ -26,7 +27,7 @@ import numpy as np
 from elregion.assembly import Setup
 from elregion.config import scenario_to_dict
 from elregion.controllers.base import Channel
-from elregion.params import per_joint
+from elregion.plants import Plant, make_plant
 from elregion.singularity import SingularityMeasure
 from elregion.trajectories import ReferenceSamples, sample_reference
 
@@ -71,6 +72,10 @@ class SimulationResult:
         diverged_at: Time of the divergence [s], or None.
         wall_time: Seconds the run took.
         period: Period of the reference [s] (the slowest joint's), None if it holds still.
+        joint_limit_excess: How far past its limits each joint of the plant went during the
+            period that ends at each sample, before a hard stop acted (row 0: q0's) [rad or m],
+            shape (k, n) (:mod:`elregion.plants`); None for a run saved without it.
+        engine: The plant's engine (``pinocchio`` or ``mujoco``).
     """
 
     robot: str
@@ -108,6 +113,8 @@ class SimulationResult:
     diverged_at: float | None = None
     wall_time: float = 0.0
     period: float | None = None
+    joint_limit_excess: np.ndarray | None = None
+    engine: str = "pinocchio"
 
     @property
     def dt(self) -> float:
@@ -165,11 +172,8 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     t = np.arange(steps + 1) * dt
     ref: ReferenceSamples = sample_reference(robot, setup.trajectory, t)
     plant = sc.plant
-    viscous = per_joint(plant.viscous, n, "plant.viscous")
-    coulomb = per_joint(plant.coulomb, n, "plant.coulomb")
-    tau_ext = per_joint(plant.tau_ext, n, "plant.tau_ext")
-    window = plant.tau_ext_window
-    v_c = plant.coulomb_speed
+    stepper = _plant_of(setup)
+    stepper.reset()
     limit = setup.torque_limit
     rng = np.random.default_rng(sc.seed)
     noise_q = rng.normal(scale=plant.noise_q, size=(steps + 1, n)) if plant.noise_q else None
@@ -190,23 +194,17 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     pose = robot.task.kind == "pose"
     log_rot = np.full(steps + 1, np.nan) if pose else None
     log_rho = np.full((steps + 1, nr), np.nan)
+    log_excess = np.full((steps + 1, n), np.nan)
     logs = {name: np.full((steps + 1, *ch.shape), np.nan) for name, ch in channel_info.items()}
 
-    has_friction = bool(np.any(viscous) or np.any(coulomb))
     neg_limit = -limit
-
-    def accel(q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
-        if has_friction:
-            tau = tau - viscous * v - coulomb * np.tanh(v / v_c)
-        return robot.forward_dynamics(q, v, tau)
-
     q, v = setup.q0.copy(), setup.dq0.copy()
+    log_excess[0] = stepper.excess_of(q)
     state = controller.initial_state()
     delay = plant.delay
     history: collections.deque = collections.deque([(q, v)] * delay, maxlen=delay + 1)
     diverged, diverged_at = False, None
     last = steps
-    h = dt / plant.substeps
     start = time.perf_counter()
     for k in range(steps + 1):
         tk = t[k]
@@ -241,9 +239,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
             progress(k, steps)
         if k == steps:
             break
-        applied = tau + (tau_ext if window is None or window[0] <= tk < window[1] else 0.0)
-        for _ in range(plant.substeps):
-            q, v = _rk4(accel, q, v, applied, h)
+        q, v, log_excess[k + 1] = stepper.step(tk, q, v, tau)
         state = controller.advance(state, out, dt)
         speed = float(np.abs(v).max())
         if not (math.isfinite(speed) and math.isfinite(float(q.sum()))) or speed > \
@@ -290,18 +286,17 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         diverged_at=diverged_at,
         wall_time=wall,
         period=setup.trajectory.period,
+        joint_limit_excess=log_excess[keep],
+        engine=stepper.engine,
     )
 
 
-def _rk4(accel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float
-         ) -> tuple[np.ndarray, np.ndarray]:
-    a1 = accel(q, v, tau)
-    q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
-    a2 = accel(q2, v2, tau)
-    q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
-    a3 = accel(q3, v3, tau)
-    q4, v4 = q + h * v3, v + h * a3
-    a4 = accel(q4, v4, tau)
-    q_new = q + (h / 6.0) * (v + 2 * v2 + 2 * v3 + v4)
-    v_new = v + (h / 6.0) * (a1 + 2 * a2 + 2 * a3 + a4)
-    return q_new, v_new
+
+def _plant_of(setup: Setup) -> Plant:
+    """The setup's plant, or one built afresh if the setup's pieces were replaced since."""
+    plant = getattr(setup, "plant", None)
+    sc = setup.scenario
+    if plant is not None and plant.robot is setup.robot and plant.params == sc.plant and \
+            plant.dt == sc.dt and np.array_equal(plant.torque_limit, setup.torque_limit):
+        return plant
+    return make_plant(setup.robot, sc.plant, dt=sc.dt, torque_limit=setup.torque_limit)

@@ -64,11 +64,26 @@ def _energy(robot, q, dq) -> float:
 
 
 def test_rk4_conserves_energy_of_the_free_arm(hold) -> None:
-    setup = hold(1.0, controller=lambda m: _Constant(m, [0.0, 0.0]))
+    # Without the stops: the free arm swings through q2 = ±π, its limits.
+    setup = hold(1.0, controller=lambda m: _Constant(m, [0.0, 0.0]),
+                 plant=PlantParams(joint_limits=False))
     r = simulate(setup)
     e = [_energy(setup.robot, q, dq) for q, dq in zip(r.q[::50], r.dq[::50])]
     assert max(e) - min(e) < 1e-6 * max(1.0, abs(e[0]))
     assert np.ptp(r.q[:, 0]) > 0.1  # it really swung
+    assert r.metrics()["joint_limit_violation_rad"] > 0.1  # through its limits
+
+
+def test_hard_stops_only_take_energy_away(hold) -> None:
+    # The same free arm with its stops (the default): it hits q2 = ±π and loses energy there,
+    # never gains any, and stays within the limits.
+    setup = hold(1.0, controller=lambda m: _Constant(m, [0.0, 0.0]))
+    r = simulate(setup)
+    e = np.array([_energy(setup.robot, q, dq) for q, dq in zip(r.q, r.dq)])
+    assert np.all(np.diff(e) < 1e-6 * abs(e[0]))
+    assert e[-1] < e[0] - 0.5  # an inelastic stop took a good part of it
+    assert np.all(np.abs(r.q[:, 1]) <= np.pi)
+    assert 0 < r.metrics()["joint_limit_violation_rad"] < 0.05  # one step's penetration
 
 
 def test_torque_is_held_and_saturated(hold) -> None:

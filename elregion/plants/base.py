@@ -1,0 +1,200 @@
+"""The plant interface: one control period of the true robot under a held torque.
+
+A :class:`Plant` owns what the controller does not see and how the true dynamics are
+integrated: ``plant.substeps`` steps per control period, the torque held, viscous and smooth
+Coulomb friction evaluated at every stage of the integrator, the external torque τ_e (in its
+window), and the hard joint stops. An engine (:mod:`elregion.plants.pinocchio_plant`,
+:mod:`elregion.plants.mujoco_plant`) gives only a substep and the inertia matrix; everything
+else is here, the same for every engine.
+
+The joint-stop model
+--------------------
+A step that carries joint j past a limit ends on the limit (q_j is clamped), and an inelastic
+impulse — a restitution-free stop — removes the velocity into it: Δq̇ = M(q)⁻¹ Sᵀ λ with λ ≥ 0
+(a stop can only push), such that no joint at a limit moves into it afterwards and a stop
+that pushes leaves its joint at rest (λ_j (S q̇⁺)_j = 0, a small LCP solved exactly as a
+non-negative least-squares problem). Its reaction reaches the other joints through M(q), as a
+real stop's does; zeroing q̇_j alone would let the rest of the arm move as if joint j were free.
+
+Why a projection and not a stiff spring-damper: a spring stiff enough to hold a UR5 shoulder
+within a milliradian (k ≈ 10⁵ N·m/rad) has √(k/m) ≈ 10³ rad/s on a wrist of 0.01 kg·m²,
+past what RK4 at 1 ms integrates stably, and any finite k lets the limit be crossed by an amount
+that depends on the load. The projection has no parameter, keeps the state within the limits
+exactly (to rounding) at every sample, costs nothing while the arm is clear of its limits
+(a run that never touches them is bit for bit what it was without stops), and is the same
+for both engines. What it does not model is a stop's compliance or rebound.
+
+Every step also reports how far past a limit each joint's state went before the stop acted
+(:attr:`PlantStep.excess`): with the stops on, what one substep penetrates before the stop
+acts — about |q̇| h at an impact, ½ |q̈| h² while the arm leans on a stop, 0 when it never
+touches one; with them off, the real excursion. The metric ``joint_limit_violation_rad`` is
+its largest value.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from typing import NamedTuple
+
+import numpy as np
+
+from elregion.params import PlantParams, per_joint
+
+__all__ = ["Plant", "PlantStep", "rk4"]
+
+
+class PlantStep(NamedTuple):
+    """The plant's state after one control period.
+
+    Attributes:
+        q: Joint positions [rad or m], shape (n,).
+        v: Joint velocities [rad/s or m/s], shape (n,).
+        excess: How far past its limits each joint's state went during the period, before a
+            stop acted [rad or m], shape (n,) (0 where it stayed within them).
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    excess: np.ndarray
+
+
+def rk4(accel, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float
+        ) -> tuple[np.ndarray, np.ndarray]:
+    """One classic RK4 step of q̈ = accel(q, q̇, τ) over ``h`` [s], τ held."""
+    a1 = accel(q, v, tau)
+    q2, v2 = q + 0.5 * h * v, v + 0.5 * h * a1
+    a2 = accel(q2, v2, tau)
+    q3, v3 = q + 0.5 * h * v2, v + 0.5 * h * a2
+    a3 = accel(q3, v3, tau)
+    q4, v4 = q + h * v3, v + h * a3
+    a4 = accel(q4, v4, tau)
+    q_new = q + (h / 6.0) * (v + 2 * v2 + 2 * v3 + v4)
+    v_new = v + (h / 6.0) * (a1 + 2 * a2 + 2 * a3 + a4)
+    return q_new, v_new
+
+
+class Plant(ABC):
+    """The true robot, stepped one control period at a time (see the module docstring).
+
+    Attributes:
+        engine: ``pinocchio`` or ``mujoco``.
+        n: Number of joints (the controller's).
+        joint_names: Their names, in the controller's order.
+        lower, upper: The limits the stops act at [rad or m], shape (n,) (±inf: none).
+        dt: Control period [s]; h = dt / substeps the integrator's step.
+        torque_limit: The torque limits the simulator saturates at [N·m], shape (n,).
+        params: The scenario's plant section.
+    """
+
+    engine: str = ""
+
+    def __init__(self, *, joint_names: list[str], lower: np.ndarray, upper: np.ndarray,
+                 params: PlantParams, dt: float, torque_limit: np.ndarray) -> None:
+        n = len(joint_names)
+        self.n = n
+        self.joint_names = list(joint_names)
+        self.lower = np.asarray(lower, dtype=float).copy()
+        self.upper = np.asarray(upper, dtype=float).copy()
+        self.params = params
+        self.dt = float(dt)
+        self.torque_limit = np.asarray(torque_limit, dtype=float).copy()
+        self.substeps = int(params.substeps)
+        self.h = self.dt / self.substeps
+        self.viscous = per_joint(params.viscous, n, "plant.viscous")
+        self.coulomb = per_joint(params.coulomb, n, "plant.coulomb")
+        self.coulomb_speed = float(params.coulomb_speed)
+        self.tau_ext = per_joint(params.tau_ext, n, "plant.tau_ext")
+        self.window = params.tau_ext_window
+        self.has_friction = bool(np.any(self.viscous) or np.any(self.coulomb))
+        self.joint_limits = bool(params.joint_limits)
+        self._limited = bool(np.any(np.isfinite(self.lower)) or np.any(np.isfinite(self.upper)))
+        self._zero = np.zeros(n)
+
+    # ------------------------------------------------------------------ the engine's part
+    @abstractmethod
+    def _substep(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """One integrator step of ``h`` under what :meth:`_hold` returned for the period."""
+
+    @abstractmethod
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """The plant's joint-space inertia matrix M(q) (armature included), shape (n, n)."""
+
+    def _hold(self, tau: np.ndarray, ext: np.ndarray | float) -> np.ndarray:
+        """What the substeps of one period receive: here the joint torque τ + τ_e."""
+        return tau + ext
+
+    def reset(self) -> None:
+        """Forget whatever an engine carries from one step to the next (a new run starts)."""
+        return None
+
+    # ------------------------------------------------------------------ shared
+    def friction(self, tau: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``tau`` less viscous and smooth Coulomb friction at the velocity ``v`` [N·m]."""
+        if self.has_friction:
+            return tau - self.viscous * v - self.coulomb * np.tanh(v / self.coulomb_speed)
+        return tau
+
+    def external(self, t: float) -> np.ndarray | float:
+        """τ_e at time ``t`` [N·m] (0 outside its window)."""
+        window = self.window
+        return self.tau_ext if window is None or window[0] <= t < window[1] else 0.0
+
+    def excess_of(self, q: np.ndarray) -> np.ndarray:
+        """How far past its limits each joint of ``q`` is [rad or m], shape (n,), ≥ 0."""
+        if not self._limited:
+            return self._zero.copy()
+        return np.maximum(np.maximum(self.lower - q, q - self.upper), 0.0)
+
+    def step(self, t: float, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> PlantStep:
+        """One control period from ``(q, v)`` at time ``t`` under the held torque ``tau``.
+
+        Args:
+            t: Time at the start of the period [s] (for τ_e's window).
+            q: Joint positions at ``t`` [rad or m].
+            v: Joint velocities at ``t`` [rad/s or m/s].
+            tau: The applied (saturated) joint torque [N·m], held over the period.
+        """
+        held = self._hold(tau, self.external(t))
+        excess = self._zero
+        for _ in range(self.substeps):
+            q, v = self._substep(q, v, held)
+            if self._limited:
+                over = np.maximum(self.lower - q, q - self.upper)
+                if float(over.max()) > 0.0:  # NaN compares false: divergence is the sim's
+                    excess = np.maximum(excess, over)
+                    if self.joint_limits:
+                        q, v = self._stop(q, v)
+        return PlantStep(q, v, excess if excess is not self._zero else self._zero.copy())
+
+    def _stop(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The inelastic stop: q clamped to the limits, the velocity into them removed."""
+        q = np.minimum(np.maximum(q, self.lower), self.upper)
+        at_lower, at_upper = q <= self.lower, q >= self.upper
+        rows = np.flatnonzero(at_lower | at_upper)
+        # Constraint j: s_j q̇_j ≥ 0 with s = +1 at a lower stop, −1 at an upper one.
+        sign = np.where(at_lower[rows], 1.0, -1.0)
+        if not np.any(sign * v[rows] < 0.0):
+            return q, v
+        S = np.zeros((len(rows), self.n))
+        S[np.arange(len(rows)), rows] = sign
+        MinvST = np.linalg.solve(self.mass_matrix(q), S.T)
+        lam = _nonnegative_impulse(S @ MinvST, S @ v)
+        return q, v + MinvST @ lam
+
+
+def _nonnegative_impulse(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """λ ≥ 0 with w = Aλ + b ≥ 0 and λᵀw = 0, A symmetric positive definite.
+
+    It is the minimiser of ½λᵀAλ + bᵀλ over λ ≥ 0; with A = LLᵀ that is the non-negative
+    least-squares problem min ‖Lᵀλ + L⁻¹b‖.
+    """
+    from scipy.linalg import solve_triangular
+    from scipy.optimize import nnls
+
+    if len(b) == 1:
+        return np.array([max(-float(b[0]) / float(A[0, 0]), 0.0)])
+    L = np.linalg.cholesky(A)
+    lam, _ = nnls(L.T, -solve_triangular(L, b, lower=True))
+    return lam
+
