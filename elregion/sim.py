@@ -28,6 +28,7 @@ from elregion.assembly import Setup
 from elregion.config import scenario_to_dict
 from elregion.controllers.base import Channel
 from elregion.plants import Plant, make_plant
+from elregion.plants.base import rk4 as _rk4  # noqa: F401  (its old home, for callers of _rk4)
 from elregion.singularity import SingularityMeasure
 from elregion.trajectories import ReferenceSamples, sample_reference
 
