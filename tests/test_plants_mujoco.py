@@ -241,3 +241,19 @@ def test_a_mujoco_run_is_an_ordinary_result(build, tmp_path) -> None:
     draw(fig, view)
     fig.savefig(tmp_path / "torques.png", dpi=60)
     assert (tmp_path / "torques.png").stat().st_size > 5_000
+
+
+def test_a_runaway_diverges_as_on_the_pinocchio_plant(build, capfd) -> None:
+    # MuJoCo resets a state or control past 1e10 to qpos0: the plant must not hide the blow-up.
+    import yaml
+
+    from elregion.config import scenario_from_dict
+    from tests.conftest import BOOM
+
+    sc = scenario_from_dict(yaml.safe_load(BOOM))
+    runs = [simulate(build(dataclasses.replace(sc, plant=dataclasses.replace(
+        sc.plant, engine=engine)))) for engine in ("pinocchio", "mujoco")]
+    assert all(r.diverged for r in runs)
+    assert runs[0].diverged_at == runs[1].diverged_at and len(runs[0].t) == len(runs[1].t)
+    out, err = capfd.readouterr()
+    assert "WARNING" not in out + err  # refused before MuJoCo saw it

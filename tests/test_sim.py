@@ -181,3 +181,18 @@ def test_measurement_delay_shows_the_controller_the_past(hold) -> None:
     seen = r.channels["q_seen"]
     np.testing.assert_array_equal(seen[:4], np.tile(r.q[0], (4, 1)))  # the start, then...
     np.testing.assert_array_equal(seen[3:], r.q[:-3])  # ...the state of three periods ago
+
+
+def test_a_setup_whose_plant_section_was_replaced_gets_its_own_plant(hold) -> None:
+    # simulate steps setup.plant only while it was built from the setup's own pieces.
+    setup = hold(0.3, controller=lambda m: _Constant(m, [0.0, 0.0]))
+    damped = dataclasses.replace(setup, scenario=dataclasses.replace(
+        setup.scenario, plant=PlantParams(viscous=2.0)))
+    assert damped.plant is setup.plant  # built for the free arm
+    a, b = simulate(setup), simulate(damped)
+    fresh = simulate(hold(0.3, controller=lambda m: _Constant(m, [0.0, 0.0]),
+                          plant=PlantParams(viscous=2.0)))
+    np.testing.assert_array_equal(b.q, fresh.q)
+    assert np.max(np.abs(a.dq[-1])) > np.max(np.abs(b.dq[-1]))
+    again = simulate(setup)  # the same plant, run twice: the same run
+    np.testing.assert_array_equal(again.q, a.q)

@@ -45,6 +45,9 @@ from elregion.robot import Robot
 __all__ = ["MUJOCO_HINT", "MujocoPlant", "import_mujoco", "mjcf_from_urdf"]
 
 MUJOCO_HINT = "plant.engine=mujoco needs MuJoCo: pip install 'elregion[mujoco]'"
+# MuJoCo's mjMAXVAL: a state, control or acceleration beyond it (or not finite) makes MuJoCo
+# warn and reset the state to qpos0, which would hide a divergence from the simulator.
+_MAXVAL = 1e10
 _COMPILER = {"fusestatic": "false", "discardvisual": "true", "inertiafromgeom": "false"}
 
 
@@ -262,6 +265,9 @@ class MujocoPlant(Plant):
         self.model = model
         self.data = mujoco.MjData(model)
         self._ext = np.zeros(n)
+        self._bad = [int(getattr(mujoco.mjtWarning, w)) for w in (
+            "mjWARN_BADQPOS", "mjWARN_BADQVEL", "mjWARN_BADQACC", "mjWARN_BADCTRL")]
+        self._nan = np.full(n, np.nan)
 
     def reset(self) -> None:
         """A fresh ``MjData`` state (the constraint solver's warm start included)."""
@@ -273,23 +279,39 @@ class MujocoPlant(Plant):
         self._ext = np.broadcast_to(np.asarray(ext, dtype=float), (self.n,))
         return tau
 
+    def _runaway(self, q: np.ndarray, v: np.ndarray) -> bool:
+        """Whether MuJoCo would refuse this state or the held control (and reset itself)."""
+        return not (float(np.abs(q).max()) < _MAXVAL and float(np.abs(v).max()) < _MAXVAL
+                    and float(np.abs(self.data.ctrl).max(initial=0.0)) < _MAXVAL)
+
+    def _warnings(self) -> int:
+        return sum(int(self.data.warning[w].number) for w in self._bad)
+
     def _accel(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        if self._runaway(q, v):
+            return self._nan.copy()  # NaN, as Pinocchio's would be: the run diverged
         d = self.data
         d.qpos[:] = q
         d.qvel[:] = v
         d.qfrc_applied[:] = self.friction(self._ext, v)
+        before = self._warnings()
         self._mj.mj_forward(self.model, d)
-        return d.qacc.copy()
+        return d.qacc.copy() if self._warnings() == before else self._nan.copy()
 
     def _substep(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
         if self.integrator == "rk4":
             return rk4(self._accel, q, v, tau, self.h)
+        if self._runaway(q, v):
+            return self._nan.copy(), self._nan.copy()
         d = self.data
         d.qpos[:] = q
         d.qvel[:] = v
         d.qfrc_applied[:] = self.friction(self._ext, v)
+        before = self._warnings()
         self._mj.mj_step(self.model, d)
+        if self._warnings() != before:
+            return self._nan.copy(), self._nan.copy()
         return d.qpos.copy(), d.qvel.copy()
 
     # ------------------------------------------------------------------ the model's terms
