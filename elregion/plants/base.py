@@ -17,9 +17,10 @@ non-negative least-squares problem). Its reaction reaches the other joints throu
 real stop's does; zeroing q̇_j alone would let the rest of the arm move as if joint j were free.
 
 Why a projection and not a stiff spring-damper: a spring stiff enough to hold a UR5 shoulder
-within a milliradian (k ≈ 10⁵ N·m/rad) has √(k/m) ≈ 10³ rad/s on a wrist of 0.01 kg·m²,
-past what RK4 at 1 ms integrates stably, and any finite k lets the limit be crossed by an amount
-that depends on the load. The projection has no parameter, keeps the state within the limits
+(≈ 100 N·m of gravity) within a milliradian needs k ≈ 10⁵ N·m/rad, and the same stop on a
+wrist of 0.01 kg·m² has ω = √(k/m) ≈ 3·10³ rad/s: h ω ≈ 3 at 1 ms, past the ≈ 2.8 up to
+which RK4 is stable. Any finite k also lets the limit be crossed by an amount that depends on
+the load. The projection has no parameter, keeps the state within the limits
 exactly (to rounding) at every sample, costs nothing while the arm is clear of its limits
 (a run that never touches them is bit for bit what it was without stops), and is the same
 for both engines. What it does not model is a stop's compliance or rebound.
