@@ -64,11 +64,26 @@ def _energy(robot, q, dq) -> float:
 
 
 def test_rk4_conserves_energy_of_the_free_arm(hold) -> None:
-    setup = hold(1.0, controller=lambda m: _Constant(m, [0.0, 0.0]))
+    # Without the stops: the free arm swings through q2 = ±π, its limits.
+    setup = hold(1.0, controller=lambda m: _Constant(m, [0.0, 0.0]),
+                 plant=PlantParams(joint_limits=False))
     r = simulate(setup)
     e = [_energy(setup.robot, q, dq) for q, dq in zip(r.q[::50], r.dq[::50])]
     assert max(e) - min(e) < 1e-6 * max(1.0, abs(e[0]))
     assert np.ptp(r.q[:, 0]) > 0.1  # it really swung
+    assert r.metrics()["joint_limit_violation_rad"] > 0.1  # through its limits
+
+
+def test_hard_stops_only_take_energy_away(hold) -> None:
+    # The same free arm with its stops (the default): it hits q2 = ±π and loses energy there,
+    # never gains any, and stays within the limits.
+    setup = hold(1.0, controller=lambda m: _Constant(m, [0.0, 0.0]))
+    r = simulate(setup)
+    e = np.array([_energy(setup.robot, q, dq) for q, dq in zip(r.q, r.dq)])
+    assert np.all(np.diff(e) < 1e-6 * abs(e[0]))
+    assert e[-1] < e[0] - 0.5  # an inelastic stop took a good part of it
+    assert np.all(np.abs(r.q[:, 1]) <= np.pi)
+    assert 0 < r.metrics()["joint_limit_violation_rad"] < 0.05  # one step's penetration
 
 
 def test_torque_is_held_and_saturated(hold) -> None:
@@ -166,3 +181,18 @@ def test_measurement_delay_shows_the_controller_the_past(hold) -> None:
     seen = r.channels["q_seen"]
     np.testing.assert_array_equal(seen[:4], np.tile(r.q[0], (4, 1)))  # the start, then...
     np.testing.assert_array_equal(seen[3:], r.q[:-3])  # ...the state of three periods ago
+
+
+def test_a_setup_whose_plant_section_was_replaced_gets_its_own_plant(hold) -> None:
+    # simulate steps setup.plant only while it was built from the setup's own pieces.
+    setup = hold(0.3, controller=lambda m: _Constant(m, [0.0, 0.0]))
+    damped = dataclasses.replace(setup, scenario=dataclasses.replace(
+        setup.scenario, plant=PlantParams(viscous=2.0)))
+    assert damped.plant is setup.plant  # built for the free arm
+    a, b = simulate(setup), simulate(damped)
+    fresh = simulate(hold(0.3, controller=lambda m: _Constant(m, [0.0, 0.0]),
+                          plant=PlantParams(viscous=2.0)))
+    np.testing.assert_array_equal(b.q, fresh.q)
+    assert np.max(np.abs(a.dq[-1])) > np.max(np.abs(b.dq[-1]))
+    again = simulate(setup)  # the same plant, run twice: the same run
+    np.testing.assert_array_equal(again.q, a.q)
