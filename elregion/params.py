@@ -23,6 +23,7 @@ __all__ = [
     "DLSParams",
     "PlantParams",
     "RegionParams",
+    "RegionTunedParams",
     "SingularityParams",
     "TaskSpaceParams",
     "TrajectoryParams",
@@ -300,3 +301,34 @@ def field_meta(f: dataclasses.Field) -> dict[str, Any]:
         nullable = True
     return {"kind": kind, "doc": f.name, "lo": None, "lo_open": False, "hi": None,
             "choices": None, "even": False, "nullable": nullable, "inf": False}
+
+
+@dataclass(frozen=True)
+class RegionTunedParams:
+    """The ``region_tuned`` baseline: the grid its fixed coefficients are tuned over.
+
+    Lists of values are written as text, separated by colons (``"0.3:1:3:10"``, the CLI's
+    vector syntax) or commas: ``--set region_tuned.k_p=1:3:10``. Every setting of the grid is
+    one ``region`` run of the scenario as it is (same duration, noise seed, model error).
+    """
+
+    beta: str = param("0.3:1:3:10", "str", "values of beta = eta, the fixed push coefficients "
+                      "of the external and internal joint-space regions [-] (the fuzzy tuner's "
+                      "range is 1-10)")
+    k_p: str = param("1:2:3:5:10", "str", "values of the fixed k_p of the tracking region [-] "
+                     "(fuzzy range 1-10)")
+    k_x: str = param("1:3:10", "str", "values of the fixed k_x of the internal task regions [-]; "
+                     "searched only on robots that have such regions")
+    k_x_search: str = param("line", "str", "line: the beta x k_p grid at the first k_x value, "
+                            "then the other k_x values at the best (beta, k_p) by RMSE; grid: "
+                            "the full beta x k_p x k_x product", choices=("line", "grid"))
+    rmse_tolerance: float = param(0.02, "float", "the effort-best setting is the least effort "
+                                  "beyond gravity among settings with RMSE <= best RMSE x "
+                                  "(1 + tolerance) [-]", lo=0, hi=1.0)
+    select: str = param("rmse", "str", "the setting the controller runs: rmse (the best RMSE) "
+                        "or effort (the effort-best at equal-or-better RMSE, within the "
+                        "tolerance)", choices=("rmse", "effort"))
+    workers: int = param(1, "int", "Dask worker processes for the grid runs (1: in this "
+                         "process, unless a scheduler is given)", lo=1, hi=256)
+    scheduler: str | None = param(None, "str", "address of an existing Dask scheduler "
+                                  "(tcp://host:port) to run the grid on", nullable=True)

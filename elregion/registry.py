@@ -30,7 +30,7 @@ from dataclasses import dataclass, is_dataclass
 from typing import TYPE_CHECKING, Any
 
 from elregion.exceptions import InvalidParameter
-from elregion.params import AFRBCParams, DLSParams, TransposeParams
+from elregion.params import AFRBCParams, DLSParams, RegionTunedParams, TransposeParams
 
 if TYPE_CHECKING:
     import numpy as np
@@ -158,9 +158,16 @@ _REGISTRY: dict[str, ControllerSpec] = {
                        doc="task-space computed torque, plain (pseudo-)inverse"),
         ControllerSpec("transpose", _BUILTIN + "transpose", TransposeParams,
                        doc="Jacobian-transpose PD with gravity compensation"),
+        ControllerSpec("region_tuned", _BUILTIN + "region_tuned", RegionTunedParams,
+                       doc="region with β = η, k_p, k_x tuned on the scenario by a grid of "
+                           "region runs (best RMSE; elregion.controllers.tuned)",
+                       check="elregion.controllers.tuned:check_params"),
     )
 }
-BUILTIN_CONTROLLERS = tuple(_REGISTRY)
+# Built-ins that run many simulations when they are built (region_tuned's grid): registered
+# like the others, but left out of the default of `elregion compare --controllers`.
+_SLOW_TO_BUILD = ("region_tuned",)
+BUILTIN_CONTROLLERS = tuple(n for n in _REGISTRY if n not in _SLOW_TO_BUILD)
 _entry_points_loaded = False
 _broken: dict[str, str] = {}
 

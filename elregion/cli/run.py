@@ -11,11 +11,13 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import textwrap
 from typing import Any
 
 from elregion.cli.common import EXIT_DIVERGED, Interrupts, scenario_from_args, status
 
-__all__ = ["cmd_compare", "cmd_simulate", "compare_table", "metrics_text"]
+__all__ = ["cmd_compare", "cmd_simulate", "compare_table", "controller_report", "metrics_text",
+           "params_text"]
 
 
 def _check_extras(args: argparse.Namespace) -> None:
@@ -154,8 +156,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
     results = []
     for name in names:
         sc = dataclasses.replace(scenario, controller=name)
-        _, result = run_one(sc, preset, args.quiet, f"compare {name}", cache=cache)
-        results.append({"controller": name, "metrics": result.metrics()})
+        setup, result = run_one(sc, preset, args.quiet, f"compare {name}", cache=cache)
+        row = {"controller": name, "metrics": result.metrics()}
+        params = controller_report(setup.controller)
+        if params is not None:
+            row["params"] = params
+        results.append(row)
     data = {"scenario": {"preset": preset, **scenario_to_dict(scenario)}, "results": results}
     with OutputSet() as outputs:
         if args.json and args.json != "-":
@@ -167,6 +173,55 @@ def cmd_compare(args: argparse.Namespace) -> int:
     else:
         print(compare_table(scenario, preset, results))
     return EXIT_DIVERGED if any(r["metrics"]["diverged"] for r in results) else 0
+
+
+def controller_report(controller: Any) -> dict | None:
+    """What a controller says about itself: its ``report()`` dict, if it has one (else None).
+
+    A controller that chooses something when it is built (``region_tuned``'s coefficients)
+    reports it so; ``compare`` puts it under ``params`` of its row.
+    """
+    report = getattr(controller, "report", None)
+    if not callable(report):
+        return None
+    data = report()
+    return dict(data) if isinstance(data, dict) else None
+
+
+def _param_value(v: Any) -> str:
+    if isinstance(v, bool) or v is None:
+        return str(v).lower() if v is not None else "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{k} = {_param_value(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, (list, tuple)):
+        if len(v) > 8 or any(isinstance(x, (dict, list, tuple)) for x in v):
+            return f"({len(v)} entries: see --json)"
+        return "[" + ", ".join(_param_value(x) for x in v) + "]"
+    return str(v)
+
+
+def params_text(results: list[dict]) -> str:
+    """The ``params`` of the rows that have them, to print under the table.
+
+    The plain values go on one (wrapped) line, each mapping on a line of its own; long lists
+    are left to the JSON.
+    """
+    out: list[str] = []
+    for r in results:
+        params = r.get("params")
+        if not params:
+            continue
+        plain = ", ".join(f"{k} = {_param_value(v)}" for k, v in params.items()
+                          if not isinstance(v, dict))
+        out += textwrap.wrap(f"{r['controller']}: {plain}", width=100,
+                             subsequent_indent="    ", break_on_hyphens=False)
+        for k, v in params.items():
+            if isinstance(v, dict):
+                out += textwrap.wrap(f"  {k}: {_param_value(v)[1:-1]}", width=100,
+                                     subsequent_indent="    ", break_on_hyphens=False)
+    return "\n".join(out)
 
 
 def compare_table(scenario: Any, preset: str, results: list[dict]) -> str:
@@ -205,4 +260,7 @@ def compare_table(scenario: Any, preset: str, results: list[dict]) -> str:
                              enumerate(zip(row, widths))))
         if i == 0:
             out.append("  ".join("-" * w for w in widths))
+    extra = params_text(results)
+    if extra:
+        out += ["", extra]
     return "\n".join(out)
