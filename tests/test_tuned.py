@@ -143,6 +143,10 @@ def test_the_controller_is_region_at_the_chosen_coefficients(tuning) -> None:
         False, False, c.k_p, c.k_x)
     assert ctrl.tuning.results == tuning.results and ctrl.tuning.from_cache
     assert f"beta=eta={c.beta:g}" in repr(ctrl) and "of 5 settings" in repr(ctrl)
+    edges = {"beta": (1, 10), "k_p": (3, 10), "k_x": (1, 10)}
+    assert ctrl.tuning.on_edge == tuple(
+        f"{k} {'lowest' if getattr(c, k) == lo else 'highest'}"
+        for k, (lo, hi) in edges.items() if getattr(c, k) in (lo, hi))
     with pytest.raises(dataclasses.FrozenInstanceError):
         ctrl.tuning.select = "effort"  # type: ignore[misc]
     # Its run is the chosen grid run, bit for bit.
@@ -221,6 +225,7 @@ def test_compare_reports_the_choice_under_params(tmp_path, tuning) -> None:
               "tuning_wall_time_s", "runs"):
         assert k in p, k
     assert p["beta"] == p["eta"] and len(p["runs"]) == 5 and p["engine"] == "in-process"
+    assert p["on_grid_edge"] == list(tuning.on_edge)
     assert set(p["best_effort"]) >= {"beta", "k_p", "k_x", "task_rmse_m",
                                      "effort_minus_gravity_nm2s"}
     assert rows["region_tuned"]["metrics"]["task_rmse_m"] == p["task_rmse_m"]

@@ -26,7 +26,10 @@ Rules, over the settings whose run ended ``ok`` (a diverged or failed run is nev
 * the effort-best setting at equal-or-better RMSE: the least ``effort_minus_gravity_nm2s``
   among the settings with RMSE ≤ best RMSE × (1 + ``rmse_tolerance``), 2 % by default;
 * ties go to the setting run first (grid order: β outer, then k_p, then k_x; the line's k_x
-  values after the β × k_p grid), so the choice is deterministic.
+  values after the β × k_p grid), so the choice is deterministic;
+* a chosen coefficient at the end of its list is reported (``on_grid_edge``): the best of the
+  range may lie beyond it (on the exoskeleton, RMSE falls with k_p and rises with β across the
+  whole default grid).
 
 The controller runs the best setting by RMSE (``select: effort``: the effort-best one). It is a
 :class:`TunedRegion`, an AFRBC with the chosen coefficients fixed; its ``tuning`` attribute (a
@@ -245,12 +248,32 @@ class TuningResult:
     wall_time_s: float
     from_cache: bool = False
 
+    @property
+    def on_edge(self) -> tuple[str, ...]:
+        """The coefficients of the chosen setting at the end of their grid (``"k_p highest"``).
+
+        A best setting at the edge of the grid may not be the best of the coefficient's
+        range: a grid reaching further could find a better one.
+        """
+        out = []
+        for name in ("beta", "k_p", "k_x"):
+            values = self.grid.get(name)
+            if not values or len(values) < 2:
+                continue
+            v = getattr(self.chosen.setting, name)
+            if v == min(values):
+                out.append(f"{name} lowest")
+            elif v == max(values):
+                out.append(f"{name} highest")
+        return tuple(out)
+
     def report(self) -> dict[str, Any]:
         """The choice as plain JSON-able data: the chosen β, η, k_p, k_x first."""
         counts = {s: sum(r.status == s for r in self.results) for s in ("diverged", "failed")}
         return {
             **self.chosen.setting.to_dict(),
             "selected_by": self.select,
+            "on_grid_edge": list(self.on_edge),
             "task_rmse_m": self.chosen.task_rmse_m,
             "effort_minus_gravity_nm2s": self.chosen.effort_minus_gravity_nm2s,
             "best_rmse": self.best_rmse.to_dict(),
