@@ -143,7 +143,10 @@ def test_the_controller_is_region_at_the_chosen_coefficients(tuning) -> None:
         False, False, c.k_p, c.k_x)
     assert ctrl.tuning.results == tuning.results and ctrl.tuning.from_cache
     assert f"beta=eta={c.beta:g}" in repr(ctrl) and "of 5 settings" in repr(ctrl)
-    edges = {"beta": (1, 10), "k_p": (3, 10), "k_x": (1, 10)}
+    # The exoskeleton's tool never nears the shoulder (its internal task region): k_x changes
+    # nothing, and is not reported at an edge.
+    assert ctrl.tuning.k_x_inert is True
+    edges = {"beta": (1, 10), "k_p": (3, 10)}
     assert ctrl.tuning.on_edge == tuple(
         f"{k} {'lowest' if getattr(c, k) == lo else 'highest'}"
         for k, (lo, hi) in edges.items() if getattr(c, k) in (lo, hi))
@@ -182,7 +185,7 @@ def test_robots_without_internal_task_regions_do_not_search_k_x(tuning) -> None:
                      "region_tuned.k_p": "10"})
     t = build(sc).controller.tuning
     assert [_key(r) for r in t.results] == [(1, 10, 4), (10, 10, 4)]
-    assert t.grid["k_x"] is None and t.chosen.setting.k_x == 4.0
+    assert t.grid["k_x"] is None and t.chosen.setting.k_x == 4.0 and t.k_x_inert is None
 
 
 def test_the_full_grid_mode_runs_the_product(tuning) -> None:
@@ -225,7 +228,7 @@ def test_compare_reports_the_choice_under_params(tmp_path, tuning) -> None:
               "tuning_wall_time_s", "runs"):
         assert k in p, k
     assert p["beta"] == p["eta"] and len(p["runs"]) == 5 and p["engine"] == "in-process"
-    assert p["on_grid_edge"] == list(tuning.on_edge)
+    assert p["on_grid_edge"] == list(tuning.on_edge) and p["k_x_inert"] is True
     assert set(p["best_effort"]) >= {"beta", "k_p", "k_x", "task_rmse_m",
                                      "effort_minus_gravity_nm2s"}
     assert rows["region_tuned"]["metrics"]["task_rmse_m"] == p["task_rmse_m"]

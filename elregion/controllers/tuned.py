@@ -249,6 +249,20 @@ class TuningResult:
     from_cache: bool = False
 
     @property
+    def k_x_inert(self) -> bool | None:
+        """Whether every k_x value gave the same run at the chosen β and k_p (None: not searched).
+
+        k_x acts only in the transition regions; a path that never reaches one gives the same
+        metrics, bit for bit, whatever k_x.
+        """
+        if not self.grid.get("k_x"):
+            return None
+        c = self.chosen.setting
+        same = [(r.task_rmse_m, r.effort_minus_gravity_nm2s, r.torque_rate_nm_s, r.status)
+                for r in self.results if (r.setting.beta, r.setting.k_p) == (c.beta, c.k_p)]
+        return len(same) > 1 and all(x == same[0] for x in same)
+
+    @property
     def on_edge(self) -> tuple[str, ...]:
         """The coefficients of the chosen setting at the end of their grid (``"k_p highest"``).
 
@@ -258,7 +272,7 @@ class TuningResult:
         out = []
         for name in ("beta", "k_p", "k_x"):
             values = self.grid.get(name)
-            if not values or len(values) < 2:
+            if not values or len(values) < 2 or (name == "k_x" and self.k_x_inert):
                 continue
             v = getattr(self.chosen.setting, name)
             if v == min(values):
@@ -274,6 +288,7 @@ class TuningResult:
             **self.chosen.setting.to_dict(),
             "selected_by": self.select,
             "on_grid_edge": list(self.on_edge),
+            "k_x_inert": self.k_x_inert,
             "task_rmse_m": self.chosen.task_rmse_m,
             "effort_minus_gravity_nm2s": self.chosen.effort_minus_gravity_nm2s,
             "best_rmse": self.best_rmse.to_dict(),
