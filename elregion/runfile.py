@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 
 __all__ = ["FORMAT", "load_result", "save_result"]
 
-FORMAT = 2  # 2: controller channels as `channel:NAME`, region radii and bands
+FORMAT = 3  # 2: controller channels as `channel:NAME`, region radii and bands; 3: joint limits
 _SERIES = ("t", "q", "dq", "q_d", "dq_d", "x", "x_d", "p", "p_d", "tau", "tau_cmd", "gravity",
            "s", "rho")
 _STATIC = ("torque_limit", "position_axes", "region_radii", "region_bands", "push_bands",
@@ -46,7 +46,7 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> None:
         "task_axes": list(result.task_axes), "region_kinds": list(result.region_kinds),
         "region_names": list(result.region_names), "diverged": result.diverged,
         "diverged_at": result.diverged_at, "wall_time": result.wall_time,
-        "period": result.period,
+        "period": result.period, "engine": result.engine,
         "channels": {name: {"shape": list(c.shape), "unit": c.unit, "doc": c.doc,
                             "labels": list(c.labels)}
                      for name, c in result.channel_info.items()},
@@ -55,6 +55,8 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> None:
     arrays.update({_CHANNEL + name: values for name, values in result.channels.items()})
     if result.orientation_error is not None:
         arrays["orientation_error"] = result.orientation_error
+    if result.joint_limit_excess is not None:
+        arrays["joint_limit_excess"] = result.joint_limit_excess
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
         np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)
 
@@ -95,7 +97,9 @@ def load_result(path: str | os.PathLike[str]) -> SimulationResult:
             diverged=bool(meta["diverged"]), diverged_at=meta["diverged_at"],
             wall_time=float(meta["wall_time"]), channels=channels, channel_info=info,
             period=None if meta.get("period") is None else float(meta["period"]),
-            orientation_error=arrays.get("orientation_error"), **fields,
+            orientation_error=arrays.get("orientation_error"),
+            joint_limit_excess=arrays.get("joint_limit_excess"),
+            engine=str(meta.get("engine", "pinocchio")), **fields,
         )
         _check_consistent(result)
     except (KeyError, TypeError, ValueError) as e:
@@ -142,6 +146,8 @@ def _check_consistent(r: SimulationResult) -> None:
             raise ValueError(f"channel {name} has shape {values.shape}; expected {shape}")
     if r.orientation_error is not None and r.orientation_error.shape != (k,):
         raise ValueError(f"orientation_error has shape {r.orientation_error.shape}")
+    if r.joint_limit_excess is not None and r.joint_limit_excess.shape != (k, n):
+        raise ValueError(f"joint_limit_excess has shape {r.joint_limit_excess.shape}")
     if not np.all(np.diff(r.t) > 0):
         raise ValueError("t is not increasing")
 

@@ -35,7 +35,9 @@ def test_saved_run_round_trips_and_its_metrics_recompute(run, tmp_path) -> None:
     again = metrics_from_arrays(
         t=data["t"], p=data["p"], p_d=data["p_d"], tau=data["tau"], tau_cmd=data["tau_cmd"],
         gravity=data["gravity"], s=data["s"], rho=data["rho"],
-        position_axes=data["position_axes"], diverged=False)
+        position_axes=data["position_axes"], diverged=False,
+        joint_limit_excess=data["joint_limit_excess"], period=run.period,
+        theta=data["channel:theta"])
     assert again == run.metrics()
     assert not list(tmp_path.glob(".*part*"))
 

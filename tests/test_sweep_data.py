@@ -15,7 +15,7 @@ import numpy as np
 
 from elregion.cli.common import Parser as _Parser
 from elregion.config import load_scenario
-from elregion.metrics import METRICS
+from elregion.metrics import INTEGER_METRICS, METRICS
 from elregion.sweep import SweepDefinition, add_parser, parse_grid
 
 PARAMS = ["b_E=-1,0.2,0.26", "mass_error=0,0.2", "duration=0.2", "singularities.samples=16"]
@@ -43,6 +43,7 @@ def fake_rows(d: SweepDefinition, seed: int = 0) -> list[dict]:
                             "error": "regions.b_external: -1.0 is out of range; expected > 0"})
             else:
                 metrics = {k: float(rng.random() * 10.0 ** rng.integers(-6, 3)) for k in METRICS}
+                metrics.update({k: int(rng.integers(0, 20)) for k in INTEGER_METRICS})
                 metrics.update(diverged=False, orientation_rmse_rad=None,
                                orientation_max_error_rad=None)
                 row.update({"q0_rad": [float(v) for v in rng.uniform(-1, 1, 2)], **metrics,
