@@ -76,6 +76,7 @@ presets:
       push_max: .inf       # no cap
       push_margin: 0.0
       tuning: tables       # Tables I and II on (q2, q̇2)
+      pull_yields: false   # the plain sum of push and pull, as printed
     task_space:
       alpha_x: 0.2
       radius: 0.1          # [m] (unstated in the paper)
@@ -96,6 +97,13 @@ presets:
       q_range: [-1.0, 1.0]
       dq_range: [-1.0, 1.0]
       basis_sigma: 0.2617993877991494   # π/12, Sec. V
+      # None of what a real loop adds: the raw measurements, no velocity-level error loop,
+      # no torque budget or guard.
+      velocity_filter: 0.0
+      position_bandwidth: .inf
+      error_rate: 0.0
+      torque_budget: false
+      torque_guard: false
 
   # The default controller on a perfect plant (no model error, friction or noise).
   ideal:

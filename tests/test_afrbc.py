@@ -31,15 +31,20 @@ def _lyapunov_run(build, feedforward: str, flip_adaptation: bool = False,
     starts next to the trajectory, far from the regions; ``q2_start`` starts it elsewhere (inside
     a region) and then the torque is applied unsaturated, as the continuous-time law assumes.
     """
+    # The law of the proof: exact measurements (no filter), no velocity-level error loop, no
+    # torque budget or guard, the pull not yielding — the deviations are tested elsewhere.
     sc = Scenario(
         robot="exo2dof", duration=duration,
         trajectory=TrajectoryParams(center=(0.0, 1.2), amplitude=(0.3, 0.3), frequency=0.1),
-        regions=regions or RegionParams(tuning="off"),
+        regions=dataclasses.replace(regions or RegionParams(tuning="off"), pull_yields=False),
         task_space=TaskSpaceParams(tune_kp=False, tune_kx=False, k_p=5.0, alpha_x=20.0,
                                    pull_max=pull_max),
         sections={"afrbc": AFRBCParams(K2=(20.0, 10.0), Lambda=0.0, gamma=gamma,
                                        feedforward=feedforward, alpha_dot="filtered",
-                                       alpha_dot_filter=0.0, alpha1=alpha1, theta_max=1e9)},
+                                       alpha_dot_filter=0.0, alpha1=alpha1, theta_max=1e9,
+                                       velocity_filter=0.0, position_bandwidth=float("inf"),
+                                       error_rate=0.0, torque_budget=False,
+                                       torque_guard=False)},
     )
     setup = build(sc)
     robot, ctrl = setup.robot, setup.controller
@@ -136,13 +141,19 @@ def test_alpha1_readings_meet_the_lyapunov_constraint(build, reading) -> None:
         assert A1 @ v == pytest.approx(s_val * a2 / (a2 + eps), rel=1e-9)
         np.testing.assert_allclose(np.cross(np.append(v, 0), np.append(A1, 0)), 0, atol=1e-12)
     elif reading in ("projected", "resolved"):
-        v0 = ref.dq_d if reading == "projected" else ctrl._resolved_rate(
-            setup.model.jacobian(q), ref)
+        state = ctrl.initial_state()
+        terms = setup.model.update(q, dq, dynamics=False, jacobian_dot=False)
+        dx = setup.model.task_error(terms.p, terms.R, ref.p_d, ref.R_d)
+        pushes = ctrl.pushes(q, dq, 0.0, state.coefficients, state.side)
+        v0 = ref.dq_d if reading == "projected" else ctrl._resolved_rate(terms.J, ref, dx,
+                                                                         pushes)
         correction = (s_val - A1 @ v0) * a2 / (a2 + eps)
         assert A1 @ v == pytest.approx(A1 @ v0 + correction, rel=1e-9)
-        # away from singularities the resolved rate is J⁻¹ẋ_d
+        # away from singularities (and regions) the resolved rate is J⁻¹(ẋ_d − λ_e Δx)
         if reading == "resolved":
-            np.testing.assert_allclose(setup.model.jacobian(q) @ v0, ref.dx_d, atol=1e-12)
+            assert not np.any(pushes.rho < 1.0)
+            np.testing.assert_allclose(terms.J @ v0, ref.dx_d - ctrl.p.error_rate * dx,
+                                       atol=1e-12)
     else:
         np.testing.assert_allclose(v, ref.dq_d, atol=1e-15)
 
@@ -179,7 +190,8 @@ def test_tables_tuning_reads_table_i(build) -> None:
 def test_tuned_coefficients_are_low_passed_through_the_state(build) -> None:
     # The first sample takes the tuner's value; the next moves toward a new value by
     # h/(τ + h) of the way, τ = tuning_filter — the filter lives in the state, not the object.
-    setup, ref = _controller(build, afrbc__tuning_filter=0.02)
+    setup, ref = _controller(build, afrbc__tuning_filter=0.02, afrbc__velocity_filter=0.0,
+                             afrbc__position_bandwidth=float("inf"))  # measurements as they are
     ctrl = setup.controller
     q, dq = np.array([-0.5, 0.1]), np.array([0.0, -0.4])
     s0 = ctrl.initial_state()

@@ -106,7 +106,9 @@ def test_external_push_acts_where_external_push_says(build) -> None:
     # (I − N) push, N the controller's damped null-space projector.
     runs = {}
     for mode in ("null_space", "full"):
-        setup = build(scenario("panda", "edge", afrbc__external_push=mode), "edge")
+        # The algebra of the projection alone: no torque budget rescaling the parts.
+        setup = build(scenario("panda", "edge", afrbc__external_push=mode,
+                               afrbc__torque_budget=False, afrbc__torque_guard=False), "edge")
         ctrl = setup.controller
         q = ctrl.regions[0].sets[0].q.copy()
         q[3] -= 0.05
