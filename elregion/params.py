@@ -23,6 +23,7 @@ __all__ = [
     "DLSParams",
     "PlantParams",
     "RegionParams",
+    "ServoParams",
     "SingularityParams",
     "TaskSpaceParams",
     "TrajectoryParams",
@@ -206,6 +207,32 @@ class TransposeParams:
     kp: float = param(2000.0, "float", "task stiffness [N/m]", lo=0)
     kd: float = param(60.0, "float", "task damping [N·s/m]", lo=0)
     joint_damping: float = param(1.0, "float", "joint damping [N·m·s/rad]", lo=0)
+
+
+@dataclass(frozen=True)
+class ServoParams:
+    """Resolved-rate control scaled by the condition number of J, as MoveIt Servo does."""
+
+    kx: float = param(10.0, "float", "proportional gain of the task-error correction of the "
+                      "commanded task velocity [1/s]", lo=0)
+    kv: float = param(40.0, "float", "gain of the inner loop on the joint-velocity error "
+                      "[1/s]", lo=0)
+    lower_singularity_threshold: float = param(17.0, "float", "condition number of J at which "
+                                               "the command starts to slow down [-] (MoveIt "
+                                               "Servo: 17)", lo=1)
+    hard_stop_singularity_threshold: float = param(30.0, "float", "condition number at which "
+                                                   "the command stops [-] (MoveIt Servo: 30)",
+                                                   lo=1)
+    leaving_singularity_threshold_multiplier: float = param(
+        2.0, "float", "moving away from a singularity, the slow-down spans this many times "
+        "the lower-to-hard-stop interval [-] (MoveIt Servo: 2)", lo=0, lo_open=True)
+    singularity_step_scale: float = param(0.01, "float", "size of the task-space probe step "
+                                          "that tells towards from away [m] (MoveIt Servo: "
+                                          "0.01)", lo=0, lo_open=True)
+    velocity_limits: bool = param(True, "bool", "scale the joint-velocity command down so that "
+                                  "no joint exceeds its URDF velocity limit (MoveIt Servo does)")
+    posture_gain: float = param(0.0, "float", "redundant robots: pull of the null space towards "
+                                "q_d [1/s] (MoveIt Servo: none, 0)", lo=0)
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from dataclasses import dataclass, is_dataclass
 from typing import TYPE_CHECKING, Any
 
 from elregion.exceptions import InvalidParameter
-from elregion.params import AFRBCParams, DLSParams, TransposeParams
+from elregion.params import AFRBCParams, DLSParams, ServoParams, TransposeParams
 
 if TYPE_CHECKING:
     import numpy as np
@@ -158,6 +158,10 @@ _REGISTRY: dict[str, ControllerSpec] = {
                        doc="task-space computed torque, plain (pseudo-)inverse"),
         ControllerSpec("transpose", _BUILTIN + "transpose", TransposeParams,
                        doc="Jacobian-transpose PD with gravity compensation"),
+        ControllerSpec("servo", _BUILTIN + "servo", ServoParams,
+                       doc="MoveIt-Servo-style resolved rate, slowed then stopped by the "
+                           "condition number of J",
+                       check="elregion.controllers.servo:check_servo"),
     )
 }
 BUILTIN_CONTROLLERS = tuple(_REGISTRY)

@@ -7,13 +7,14 @@ import dataclasses
 from elregion.controllers.afrbc import AFRBC
 from elregion.controllers.base import Controller
 from elregion.controllers.dls import InverseJacobianControl
+from elregion.controllers.servo import ServoControl
 from elregion.controllers.transpose import TransposeControl
 from elregion.exceptions import InvalidParameter
 from elregion.params import AFRBCParams
 from elregion.registry import ControllerContext
 from elregion.robot import Robot
 
-__all__ = ["MAX_WEIGHTS", "afrbc", "check_afrbc", "dls", "pinv", "region", "transpose"]
+__all__ = ["MAX_WEIGHTS", "afrbc", "check_afrbc", "dls", "pinv", "region", "servo", "transpose"]
 
 MAX_WEIGHTS = 200_000  # entries of Θ̂: the full basis grows as sets^(inputs)
 
@@ -68,3 +69,8 @@ def pinv(ctx: ControllerContext) -> Controller:
 def transpose(ctx: ControllerContext) -> Controller:
     """Jacobian-transpose PD with gravity compensation."""
     return TransposeControl(ctx.model, ctx.params, torque_limit=ctx.torque_limit)
+
+
+def servo(ctx: ControllerContext) -> Controller:
+    """MoveIt-Servo-style resolved rate, scaled by the condition number of J."""
+    return ServoControl(ctx.model, ctx.params, torque_limit=ctx.torque_limit)
