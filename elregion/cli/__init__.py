@@ -81,6 +81,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_sweep(sub)
     bench.add_parser(sub)
+    from elregion.zoo.command import add_parser as add_zoo
+
+    add_zoo(sub)
 
     plot = sub.add_parser("plot", help="redraw the figures of a saved run (.npz)")
     plot.add_argument("run", metavar="FILE.npz", help="a run saved with simulate --out")

@@ -1,0 +1,280 @@
+"""``elregion zoo``: the default scenario on every fixed-base arm, with several controllers.
+
+:func:`run_zoo` lists the robots (:mod:`elregion.zoo.robots`), makes one sweep of the generic
+scenario (``configs/generic.yaml``) over the grid robot × controller, runs it with
+:func:`elregion.sweep.engine.run_sweep` on a Dask cluster — the sweep's engine, CSV, sidecar and
+resume, unchanged — while the same cluster counts each robot's singular sets, and joins it all
+into a :class:`~elregion.zoo.report.ZooReport`. :func:`cmd_zoo` is the sub-command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import uuid
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+from elregion.exceptions import ConfigError, InvalidOutputPath, InvalidParameter
+from elregion.parsing import number, whole_number
+
+__all__ = ["DEFAULT_CONTROLLERS", "ZooOutcome", "add_parser", "cmd_zoo", "run_zoo",
+           "zoo_definition"]
+
+DEFAULT_CONTROLLERS = ("afrbc", "dls", "servo")
+
+EPILOG = """\
+robots: every name elregion knows (the bundled exo2dof, then example-robot-data's robots) is
+loaded; floating-base robots (legged, humanoids, drones) are not arms and are skipped and
+counted; a robot that fails to load is listed with the reason. Each loadable robot runs the
+generic scenario (configs/generic.yaml: 20 s unless --duration, 20 %% mass error, sensor noise,
+a sinusoid clear of the singular regions) once per controller.
+
+status: ok; failed_to_track when, over the metrics' window (t >= 5 s, or a short run's second
+half), the position RMSE is above 20 mm, the orientation RMSE of a pose task above 0.2 rad, or
+the torque is pinned at the limits (the largest commanded |tau| reaches 2x the robot's largest
+effort limit: the metrics hold no saturation fraction yet); diverged (a runaway state); failed
+(an error, with its message).
+
+files (--out zoo.csv): the CSV and sidecar of `elregion sweep` (see elregion sweep --help),
+with robot and controller as the swept parameters; rerunning the same zoo on it keeps the
+finished rows and runs the rest. The singular sets of each robot are searched once more for
+the table's "sets" column. --json writes the table as JSON.
+
+exit codes: 0 every row produced (whatever the statuses), 2 bad input, 130 interrupted
+(Ctrl-C), 143 terminated (SIGTERM); after 130 or 143 rerun the same command to resume.
+
+example:
+  elregion zoo --duration 10 --workers 2 --out zoo.csv --json zoo.json
+  elregion zoo --robots ur5,panda --controllers afrbc,dls,servo,pinv --duration 5
+"""
+
+
+@dataclass(frozen=True)
+class ZooOutcome:
+    """What :func:`run_zoo` did.
+
+    Attributes:
+        report: The table.
+        sweep: The sweep's outcome (None when no robot loads).
+        definition: The sweep run (None when no robot loads).
+    """
+
+    report: Any
+    sweep: Any
+    definition: Any
+
+    @property
+    def complete(self) -> bool:
+        """Every run has a row."""
+        return self.sweep is None or self.sweep.complete
+
+
+def _names(text: str | Sequence[str] | None, option: str) -> list[str]:
+    items = text.split(",") if isinstance(text, str) else list(text or [])
+    out: list[str] = []
+    for item in (i.strip() for i in items):
+        if item and item not in out:
+            out.append(item)
+    if text is not None and not out:
+        raise InvalidParameter(option, text, "a comma-separated list of names")
+    return out
+
+
+def zoo_definition(robots: Sequence[str], controllers: Sequence[str],
+                   duration_s: float | None = None) -> Any:
+    """The sweep of a zoo: the generic scenario over robot × controller, one sample each.
+
+    Args:
+        robots: Loadable robot names.
+        controllers: Registered controller names.
+        duration_s: Run length [s] (None: the generic scenario's 20 s).
+    """
+    from elregion.config import apply_overrides, load_scenario
+    from elregion.sweep.definition import SweepDefinition
+    from elregion.sweep.grid import GridParam
+
+    scenario, preset = load_scenario("generic")
+    if duration_s is not None:
+        scenario = apply_overrides(scenario, {"duration": float(duration_s)})
+    grid = (GridParam("robot", "robot", tuple(robots)),
+            GridParam("controller", "controller", tuple(controllers)))
+    return SweepDefinition(scenario, preset, grid)
+
+
+def run_zoo(robots: str | Sequence[str] | None = None,
+            controllers: str | Sequence[str] = DEFAULT_CONTROLLERS, *,
+            duration_s: float | None = None, out: str | os.PathLike[str] | None = None,
+            workers: int | None = None, scheduler: str | None = None,
+            progress: Callable[[Any], None] | None = None) -> ZooOutcome:
+    """Run the zoo.
+
+    Args:
+        robots: Robot names (comma-separated or a list; case-insensitive); None: every known one.
+        controllers: Controller names (comma-separated or a list).
+        duration_s: Run length [s] (None: 20 s, the generic scenario's).
+        out: The sweep CSV (its sidecar is ``<out>.json``), resumed if it holds this zoo;
+            None: no file.
+        workers: Worker processes of the local cluster (default: the usable cores, at most
+            the tasks).
+        scheduler: Address of an existing Dask scheduler instead.
+        progress: Called with the sweep's :class:`~elregion.sweep.engine.SweepProgress`.
+
+    Raises:
+        UnknownRobot: A robot name elregion does not know.
+        InvalidParameter: An unknown controller, or an empty list.
+        InvalidOutputPath: ``out`` cannot be written or holds another sweep.
+        SweepInterrupted: Ctrl-C or SIGTERM (the finished rows are in ``out``).
+    """
+    from elregion.config import apply_overrides, scenario_to_dict
+    from elregion.registry import controller_spec
+    from elregion.robot_names import known_robot_names, resolve_name
+    from elregion.sweep import cluster, engine
+    from elregion.sweep.csvio import read_sweep_csv
+    from elregion.zoo.report import make_report
+    from elregion.zoo.robots import list_robots, singular_sets
+
+    names = [resolve_name(n) for n in _names(robots, "--robots")] if robots is not None \
+        else known_robot_names()
+    names = list(dict.fromkeys(names))
+    ctrls = _names(controllers, "--controllers")
+    for c in ctrls:
+        controller_spec(c)  # an unknown name is refused before anything loads
+    if duration_s is not None and not (float(duration_s) > 0):
+        raise InvalidParameter("--duration", duration_s, "a run length > 0 [s]")
+    listing = list_robots(names)
+    definition = zoo_definition(listing.names, ctrls, duration_s)
+    if not listing.loadable:
+        return ZooOutcome(make_report(listing, ctrls, [], {}, definition.scenario.duration),
+                          None, None)
+    if out is not None:
+        read_sweep_csv(out, definition)  # refuse another sweep's CSV before any cluster starts
+    handles: dict[str, Any] = {}
+    sets: dict[str, dict] = {}
+    try:
+        if scheduler:
+            client = cluster.connect(handles, scheduler)
+        else:
+            n = workers or min(cluster.default_workers(), definition.n_runs)
+            client = cluster.start_local(handles, n)
+        tag = uuid.uuid4().hex[:12]
+        # After the runs (lower priority): the table's sets column is the last thing needed.
+        futures = {name: client.submit(
+            singular_sets, scenario_to_dict(apply_overrides(definition.scenario,
+                                                            {"robot": name})),
+            key=f"elregion-zoo-{tag}-sets-{name}", pure=False, priority=-1)
+            for name in listing.names}
+        outcome = engine.run_sweep(definition, out, client=client, progress=progress)
+        for name, fut in futures.items():
+            try:
+                sets[name] = fut.result()
+            except Exception as e:  # a lost worker: the column says so
+                sets[name] = {"sets": None, "error": " ".join(f"{type(e).__name__}: {e}".split())}
+    finally:
+        cluster.close(handles)
+    report = make_report(listing, ctrls, outcome.rows, sets, definition.scenario.duration)
+    return ZooOutcome(report, outcome, definition)
+
+
+# ----------------------------------------------------------------------------- the command
+def add_parser(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``zoo`` sub-command to ``subparsers``; returns its parser (``func=cmd_zoo``)."""
+    p = subparsers.add_parser(
+        "zoo", help="run the default scenario on every fixed-base arm, several controllers",
+        description="Run the generic scenario on every fixed-base robot elregion loads by "
+                    "name, once per controller, on a Dask cluster; print a table of how each "
+                    "controller did on each robot.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--robots", metavar="a,b,...",
+                   help="robots to run (default: every known robot; floating-base ones are "
+                        "skipped)")
+    p.add_argument("--controllers", default=",".join(DEFAULT_CONTROLLERS), metavar="a,b,...",
+                   help=f"controllers (default: {','.join(DEFAULT_CONTROLLERS)})")
+    p.add_argument("--duration", type=number(minimum=0.0), metavar="S",
+                   help="length of each run [s] (default: 20, the generic scenario's)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=whole_number(1), metavar="K",
+                       help="worker processes of the local Dask cluster (default: the usable "
+                            "cores)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="use an existing Dask cluster (tcp://host:port) whose workers can "
+                            "import elregion")
+    p.add_argument("--out", metavar="ZOO.csv",
+                   help="the rows as a sweep CSV with its sidecar ZOO.csv.json (an existing "
+                        "CSV of the same zoo is resumed)")
+    p.add_argument("--json", metavar="FILE|-", help="write the table as JSON ('-': stdout)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
+    p.set_defaults(func=cmd_zoo)
+    return p
+
+
+def cmd_zoo(args: argparse.Namespace) -> int:
+    """Run ``elregion zoo``.
+
+    Returns:
+        0 when every run has a row (whatever its status); 130 after Ctrl-C, 143 after SIGTERM.
+
+    Raises:
+        ElregionError: Bad input (an unknown robot or controller, an output that cannot be
+            written, a CSV of another sweep, Dask missing), before any run starts.
+    """
+    from elregion.io import OutputSet, check_distinct_outputs, check_output_path, write_json
+    from elregion.progress import Progress
+    from elregion.sweep import cluster, engine
+    from elregion.sweep.csvio import sidecar_path
+
+    if args.out is not None and str(args.out) == "-":
+        raise InvalidOutputPath("--out: the zoo needs a file (it is rewritten and resumed)")
+    side = sidecar_path(args.out) if args.out else None
+    check_output_path(args.out, what="--out")
+    check_output_path(side, what="--out's sidecar")
+    check_output_path(args.json, what="--json")
+    check_distinct_outputs({"--out": args.out, "--out's sidecar": side,
+                            "--json": None if args.json == "-" else args.json})
+    try:
+        cluster.require_dask()
+    except ImportError as e:
+        raise ConfigError(str(e)) from None
+    cluster.quiet_resource_tracker()
+    bar: Progress | None = None
+
+    def progress(p: Any) -> None:
+        nonlocal bar
+        if bar is None:
+            bar = Progress("zoo", p.total, enabled=not args.quiet, unit="run")
+        bar.update(p.done, ", ".join(f"{k} {v}" for k, v in p.counts.items()))
+
+    try:
+        result = run_zoo(args.robots, args.controllers, duration_s=args.duration, out=args.out,
+                         workers=args.workers, scheduler=args.scheduler, progress=progress)
+    except engine.SweepInterrupted as e:
+        if bar is not None:
+            bar.close()
+        done = len(e.outcome.rows)
+        where = (f"{done} of {e.outcome.total} runs are in {args.out} (rerun the same command "
+                 "to resume)" if done and args.out else f"{done} of {e.outcome.total} runs "
+                 "had finished")
+        word = "terminated" if e.signum == signal.SIGTERM else "interrupted"
+        print(f"elregion zoo: {word}; {where}", file=sys.stderr)
+        return 128 + int(e.signum)
+    finally:
+        if bar is not None:
+            bar.close()
+    data = result.report.to_json()
+    with OutputSet() as outputs:
+        if args.json and args.json != "-":
+            write_json(outputs.file(args.json, "--json"), data)
+        outputs.commit()
+    if args.json == "-":
+        write_json("-", data)
+    elif not args.quiet:
+        if result.sweep is not None:
+            files = f"; rows in {args.out}, definition in {side}" if args.out else ""
+            kept = f", {len(result.sweep.kept)} kept" if result.sweep.kept else ""
+            print(f"zoo: {len(result.sweep.ran)} runs in {result.sweep.elapsed_s:.1f} s"
+                  f"{kept}{files}")
+        print(result.report.text())
+    return 0
