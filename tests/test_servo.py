@@ -151,3 +151,38 @@ def test_velocity_limits_scale_the_whole_command(exo) -> None:
     np.testing.assert_allclose(np.linalg.solve(M, tau_capped - G),
                                c * np.linalg.solve(M, tau_free - G), rtol=1e-9, atol=1e-9)
     assert ctrl.channels.keys() == {"condition_number", "servo_scale"}
+
+
+# ----------------------------------------------------------------------------- the contract
+def test_it_keeps_the_controller_contract_on_a_pose_task(ur5) -> None:
+    from elregion.trajectories import make_trajectory
+    from elregion.params import TrajectoryParams
+
+    ctrl = ServoControl(ur5, ServoParams())
+    ctrl.set_trajectory(make_trajectory(ur5, TrajectoryParams()))
+    q = ur5.q_home + 0.05
+    dq = np.full(ur5.n, 0.1)
+    assert ctrl.initial_state() is None
+    first = ctrl.compute(0.3, q, dq, None)
+    np.testing.assert_array_equal(ctrl.compute(0.3, q, dq, None).tau, first.tau)
+    np.testing.assert_array_equal(ctrl.step(0.3, q, dq), first.tau)
+    assert np.all(np.abs(first.tau) <= ctrl.torque_limit)
+    np.testing.assert_array_equal(first.tau, ctrl.saturate(first.tau_raw))
+    for name, channel in ctrl.channels.items():
+        assert np.shape(first.log[name]) == channel.shape
+
+
+def test_the_posture_pull_of_a_redundant_arm_stays_in_the_null_space(panda) -> None:
+    q_d = panda.q_home.copy()
+    ref = _reference(panda, q_d)
+    q = q_d + 0.02 * np.arange(1, panda.n + 1) / panda.n
+    big = np.full(panda.n, 1e9)
+    plain = ServoControl(panda, ServoParams(), torque_limit=big)
+    pulled = ServoControl(panda, ServoParams(posture_gain=2.0), torque_limit=big)
+    dq = np.zeros(panda.n)
+    M = panda.mass_matrix(q)
+    diff = np.linalg.solve(M, pulled.compute(0.0, q, dq, None, ref).tau
+                           - plain.compute(0.0, q, dq, None, ref).tau)
+    J = panda.jacobian(q)
+    assert np.linalg.norm(diff) > 1e-3
+    np.testing.assert_allclose(J @ diff, 0.0, atol=1e-8 * np.linalg.norm(diff) + 1e-12)

@@ -106,9 +106,12 @@ def test_diverged_and_failed_are_kept_whatever_the_metrics() -> None:
 
 def test_torque_ratio_is_over_the_largest_finite_limit() -> None:
     assert torque_ratio(300.0, UR) == pytest.approx(2.0)
-    assert torque_ratio(300.0, (math.inf, 100.0)) == pytest.approx(3.0)
     assert torque_ratio(None, UR) is None
+    # A joint without limit may be the one that commanded the most: no bound then.
+    assert torque_ratio(300.0, (math.inf, 100.0)) is None
     assert torque_ratio(1.0, (math.inf,)) is None
+    big = _metrics(max_abs_commanded_torque_nm=100.0)
+    assert run_status("ok", big, (math.inf, 9.0, 9.0), pose=True)[0] == "ok"
 
 
 # ----------------------------------------------------------------------------- the table

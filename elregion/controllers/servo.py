@@ -30,8 +30,9 @@ controller's (possibly wrong) model:
 * ``c_v`` ≤ 1 scales the whole joint-velocity command so that no joint exceeds its URDF
   velocity limit (MoveIt Servo's ``jointLimitVelocityScalingFactor``; ``velocity_limits``).
 * The inner loop tracks q̇_r: a feedforward s·J⁺(d v/dt − J̇ q̇) (the derivative of J q̇_r = s v
-  with s held constant) plus ``kv`` (40 1/s) on the joint-velocity error, through the
-  model's M̂, Ĉ, Ĝ; the torque is saturated at the limits.
+  with s held constant; scaled by c_v like q̇_r) plus ``kv`` (40 1/s) on the joint-velocity
+  error, through the model's M̂, Ĉ, Ĝ; the torque is saturated at the limits. MoveIt Servo
+  itself stops at the joint-velocity command and leaves the rest to the robot's driver.
 * A redundant robot's null space is left alone, as in MoveIt Servo (``posture_gain`` = 0); a
   positive gain pulls it towards q_d.
 

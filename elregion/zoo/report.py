@@ -148,7 +148,7 @@ class ZooReport:
                f"{self.duration_s:g} s each · ok needs position RMSE ≤ "
                f"{POSITION_RMSE_LIMIT_M * 1e3:g} mm, orientation RMSE ≤ "
                f"{ORIENTATION_RMSE_LIMIT_RAD:g} rad, commanded |τ| < {TORQUE_RATIO_LIMIT:g}× "
-               "the largest limit"]
+               "the largest limit (|τ|/lim: - where a joint has none)"]
         for k, line in enumerate(lines):
             out.append("  ".join(c.rjust(w) if j in numeric else c.ljust(w)
                                  for j, (c, w) in enumerate(zip(line, widths))).rstrip())

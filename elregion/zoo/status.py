@@ -13,7 +13,8 @@ A run the sweep engine finished (``ok``) is ``ok`` in the zoo only if it tracked
   over the run and the joints; then pinned means that this reached
   :data:`TORQUE_RATIO_LIMIT` (2) times the largest effort limit of the robot: at least one
   joint was asked for twice what the strongest drive can give, so the arm was not doing what
-  the law computed;
+  the law computed. A robot with a joint that has no limit in its URDF (inf) cannot be judged
+  so (its largest |τ| may be that joint's) and is not flagged;
 * or an error is missing (no finite RMSE: nothing shows that it tracked).
 
 ``diverged`` and ``failed`` (an error, with its message) are the engine's statuses, kept.
@@ -49,15 +50,15 @@ def _number(value: Any) -> float | None:
 
 
 def torque_ratio(max_commanded_nm: float | None, effort_limit_nm: Sequence[float]) -> float | None:
-    """The largest commanded |τ| over the largest finite effort limit [-].
+    """The largest commanded |τ| over the largest effort limit [-].
 
     A lower bound of max_j max_t |τ_j(t)|/limit_j: the joint that commanded the most has a limit
-    no larger than the largest one. None without a commanded torque or a finite limit.
+    no larger than the largest one. None without a commanded torque, or when some joint has no
+    limit (inf): the largest |τ| may then be that joint's, which no limit bounds.
     """
     value = _number(max_commanded_nm)
     limits = np.asarray(effort_limit_nm, dtype=float)
-    limits = limits[np.isfinite(limits) & (limits > 0)]
-    if value is None or not limits.size:
+    if value is None or not limits.size or not np.all(np.isfinite(limits) & (limits > 0)):
         return None
     return value / float(limits.max())
 
