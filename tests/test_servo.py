@@ -155,8 +155,8 @@ def test_velocity_limits_scale_the_whole_command(exo) -> None:
 
 # ----------------------------------------------------------------------------- the contract
 def test_it_keeps_the_controller_contract_on_a_pose_task(ur5) -> None:
-    from elregion.trajectories import make_trajectory
     from elregion.params import TrajectoryParams
+    from elregion.trajectories import make_trajectory
 
     ctrl = ServoControl(ur5, ServoParams())
     ctrl.set_trajectory(make_trajectory(ur5, TrajectoryParams()))

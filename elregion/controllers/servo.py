@@ -153,6 +153,8 @@ class ServoControl(Controller):
         ref = self.reference(t) if ref is None else ref
         terms = model.update(q, dq, dynamics=True, jacobian_dot=True)
         J, dJ = terms.J, terms.dJ
+        assert dJ is not None and terms.M is not None and terms.C is not None \
+            and terms.G is not None  # asked for: dynamics and J̇
         dx = model.task_error(terms.p, terms.R, ref.p_d, ref.R_d)
         v = ref.dx_d - p.kx * dx
         dv = ref.ddx_d - p.kx * (J @ dq - ref.dx_d)
