@@ -30,7 +30,13 @@ from dataclasses import dataclass, is_dataclass
 from typing import TYPE_CHECKING, Any
 
 from elregion.exceptions import InvalidParameter
-from elregion.params import AFRBCParams, DLSParams, RegionTunedParams, TransposeParams
+from elregion.params import (
+    AFRBCParams,
+    DLSParams,
+    RegionTunedParams,
+    ServoParams,
+    TransposeParams,
+)
 
 if TYPE_CHECKING:
     import numpy as np
@@ -162,6 +168,10 @@ _REGISTRY: dict[str, ControllerSpec] = {
                        doc="region with β = η, k_p, k_x tuned on the scenario by a grid of "
                            "region runs (best RMSE; elregion.controllers.tuned)",
                        check="elregion.controllers.tuned:check_params"),
+        ControllerSpec("servo", _BUILTIN + "servo", ServoParams,
+                       doc="MoveIt-Servo-style resolved rate, slowed then stopped by the "
+                           "condition number of J",
+                       check="elregion.controllers.servo:check_servo"),
     )
 }
 # Built-ins that run many simulations when they are built (region_tuned's grid): registered
