@@ -46,7 +46,7 @@ presets:
       Lambda: 1.0          # [N·m], w_M of (41) (paper: unstated)
       boundary_layer: 0.05 # [rad/s]: sat(z2/φ) instead of sgn(z2), which chatters
       gamma: 100.0         # paper 0.1: Θ̂ must learn the 20 % gravity error within seconds
-      theta_max: 50.0      # [N·m] box projection of Θ̂
+      theta_max: null      # [N·m] box projection of Θ̂: half of each torque limit (20 N·m)
       alpha1: resolved     # (33) read as the minimum-norm correction that makes A1ᵀv = s (the
                            # Lyapunov design), applied to the damped resolved rate J#ẋ_d: on the
                            # trajectory v = J#ẋ_d, where the bare minimum-norm reading gives 0

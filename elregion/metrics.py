@@ -11,6 +11,9 @@ half, and says so in ``rmse_window_s`` (the window's start).
   of a pose task (null for a position task);
 * ``max_abs_torque_nm`` — the largest applied |τ_j| (saturated at the limits);
   ``max_abs_commanded_torque_nm`` — the same before saturation;
+* ``max_torque_ratio`` — the largest |τ_cmd,j| / limit_j (null without finite limits);
+  ``saturation_fraction`` — the share of the window's samples in which some joint's command
+  is at or beyond its limit: a torque pinned at the limit shows here;
 * ``torque_rate_nm_s`` — mean |Δτ_j|/Δt of the applied torque over the window and the joints:
   what shakes a real arm (measurement noise amplified by the law shows up here);
 * ``effort_nm2s`` — ∫‖τ‖² dt; ``effort_minus_gravity_nm2s`` — ∫‖τ − G(q)‖² dt;
@@ -54,6 +57,8 @@ METRICS = (
     "orientation_max_error_rad",
     "max_abs_torque_nm",
     "max_abs_commanded_torque_nm",
+    "max_torque_ratio",
+    "saturation_fraction",
     "torque_rate_nm_s",
     "effort_nm2s",
     "effort_minus_gravity_nm2s",
@@ -121,7 +126,8 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
                         orientation_error: np.ndarray | None = None,
                         theta: np.ndarray | None = None,
                         period: float | None = None,
-                        joint_limit_excess: np.ndarray | None = None) -> dict:
+                        joint_limit_excess: np.ndarray | None = None,
+                        torque_limit: np.ndarray | None = None) -> dict:
     """The metrics from the logged arrays (see the module docstring).
 
     Args:
@@ -138,6 +144,7 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
         orientation_error: Angle of R R_dᵀ [rad] of a pose task, shape (k,), or None.
         theta: The adaptive parameters at each sample, shape (k, ...), or None.
         period: Period of the reference [s] (None: it does not repeat).
+        torque_limit: The applied torque limits [N·m], shape (n,) (None: not known).
         joint_limit_excess: How far past its limits each joint went at each sample, before a
             stop acted [rad or m], shape (k, n), or None (the metric is then null).
     """
@@ -162,6 +169,12 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
     if orientation_error is not None and len(orientation_error) == k:
         rot_rmse = _finite(np.sqrt(np.mean(orientation_error[window] ** 2)))
         rot_max = _finite(np.max(orientation_error[window]))
+    ratio = saturated = None
+    if torque_limit is not None and np.all(np.isfinite(torque_limit)) and k:
+        share = np.abs(tau_cmd) / np.asarray(torque_limit, dtype=float)
+        ratio = _finite(float(np.nanmax(share)))
+        at_limit = np.any(share[window] >= 1.0 - 1e-9, axis=1)
+        saturated = float(np.mean(at_limit)) if at_limit.size else None
     rate = None
     w_idx = np.flatnonzero(window)
     if dt > 0 and len(w_idx) > 1:
@@ -174,6 +187,8 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
         "orientation_max_error_rad": rot_max,
         "max_abs_torque_nm": _finite(np.max(np.abs(tau))),
         "max_abs_commanded_torque_nm": _finite(np.max(np.abs(tau_cmd))),
+        "max_torque_ratio": ratio,
+        "saturation_fraction": saturated,
         "torque_rate_nm_s": rate,
         "effort_nm2s": _finite(np.sum(tau[held] ** 2) * dt),
         "effort_minus_gravity_nm2s": _finite(np.sum((tau[held] - gravity[held]) ** 2) * dt),
@@ -198,4 +213,5 @@ def compute_metrics(result) -> dict:
         gravity=result.gravity, s=result.s, rho=result.rho, position_axes=result.position_axes,
         diverged=result.diverged, orientation_error=result.orientation_error, theta=theta,
         period=result.period, joint_limit_excess=getattr(result, "joint_limit_excess", None),
+        torque_limit=result.torque_limit,
     )

@@ -112,7 +112,9 @@ class TaskSpaceParams:
 
     alpha_x: float = param(20.0, "float", "alpha_x of eq. (22) [-] (paper: 0.2)", lo=0,
                         lo_open=True)
-    radius: float = param(1.0, "float", "tracking-region radius x_b − x_d [m]", lo=0, lo_open=True)
+    radius: float | None = param(None, "float", "tracking-region radius x_b − x_d [m] (null: "
+                                 "1.6 × the robot's reach, so that the pull's rate is the same "
+                                 "on a hand and on a UR10)", lo=0, lo_open=True, nullable=True)
     Ne: int = param(2, "int", "even order of the tracking-region function (16)", lo=2, even=True)
     pull_max: float = param(3.0, "float", "cap on the joint-space task pull |Jᵀ Δε_x| [rad/s] "
                          "(inf: none): a large error must not ask for a runaway speed", lo=0,
@@ -151,8 +153,10 @@ class AFRBCParams:
     gamma_inertia: float = param(200.0, "float", "Γ_j per unit of joint inertia when gamma is null "
                               "[1/(kg·m²)]: one Γ for every joint adapts a light wrist hundreds "
                               "of times faster than a shoulder", lo=0)
-    theta_max: float = param(50.0, "float", "bound on every |Θ̂ entry| [N·m] (inf: unprotected)",
-                          lo=0, lo_open=True, inf=True)
+    theta_max: float | None = param(None, "float", "bound on every |Θ̂ entry| [N·m] (inf: "
+                                    "unprotected; null: half of each joint's torque limit, "
+                                    "which bounds that joint's fuzzy residual Θ̂ᵀξ as ξ sums to "
+                                    "1)", lo=0, lo_open=True, inf=True, nullable=True)
     alpha1: str = param("resolved", "str", "virtual control: min_norm (eq. 33 read as the "
                      "minimum-norm solution), simple (q̇_d − A1), projected (closest to q̇_d), "
                      "resolved (closest to the damped resolved rate J#ẋ_d)",

@@ -140,6 +140,7 @@ class Robot:
         self._package_dirs = package_dirs or []
         self._full_model = full_model
         self.mass_scale = 1.0
+        self._reach: float | None = None
 
         frames = [f.name for f in full_model.frames]
         frame = frame or default_frame(full_model)
@@ -456,6 +457,17 @@ class Robot:
                 return p[self._fast_rows]
             return self._position_selection @ p
         return self._scaled_selection @ np.concatenate([p, pin.log3(R)])
+
+    @property
+    def reach(self) -> float:
+        """Largest distance [m] of the task frame from the first joint, over 64 configurations."""
+        if self._reach is None:
+            base = self.base_point()
+            rng = np.random.default_rng(2024)
+            samples = rng.uniform(self.sample_lower, self.sample_upper, size=(64, self.n))
+            self._reach = max(float(np.linalg.norm(self.frame_pose(q)[0] - base))
+                              for q in samples)
+        return self._reach
 
     def base_point(self) -> np.ndarray:
         """World position [m] of the first joint: the origin a reach is measured from."""

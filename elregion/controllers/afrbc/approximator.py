@@ -14,8 +14,6 @@ bounded by construction and V̇ ≤ 0 still holds; the integration also clips to
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from elregion.fuzzy import FuzzyBasis, JointGaussianBasis
@@ -28,16 +26,18 @@ class Approximator:
     """ξ(q, q̇), Θ̂ᵀξ and dΘ̂/dt.
 
     Args:
-        params: The controller's parameters (``approximator``, ``inputs``, ``sets``, ranges,
-            ``theta_max``).
+        params: The controller's parameters (``approximator``, ``inputs``, ``sets``, ranges).
         q_range: Per-joint [lo, hi] of the q sets [rad], shape (n, 2).
         gamma: Adaptation gain Γ_j per joint [-], shape (n,).
+        theta_max: Bound on |Θ̂| per joint [N·m], shape (n,) (inf: none).
     """
 
-    def __init__(self, params: AFRBCParams, q_range: np.ndarray, gamma: np.ndarray) -> None:
+    def __init__(self, params: AFRBCParams, q_range: np.ndarray, gamma: np.ndarray,
+                 theta_max: np.ndarray) -> None:
         self.n = len(gamma)
         self.gamma = gamma
-        self.theta_max = params.theta_max
+        self.theta_max = np.asarray(theta_max, dtype=float)
+        self._bounded = bool(np.all(np.isfinite(self.theta_max)))
         self.full = params.approximator == "full"
         self.with_dq = params.inputs == "q_dq"
         dqr = np.asarray(params.dq_range, dtype=float)
@@ -57,7 +57,8 @@ class Approximator:
 
     def __repr__(self) -> str:
         kind = "full" if self.full else "per-joint"
-        return f"Approximator({kind}, {self.rule_count} rules, theta_max={self.theta_max:g})"
+        bound = ", ".join(f"{v:g}" for v in self.theta_max)
+        return f"Approximator({kind}, {self.rule_count} rules, theta_max=[{bound}])"
 
     def initial_weights(self) -> np.ndarray:
         """Θ̂(0) = 0, shape (R, n)."""
@@ -78,7 +79,7 @@ class Approximator:
     def rate(self, theta: np.ndarray, xi: np.ndarray, z2: np.ndarray) -> np.ndarray:
         """dΘ̂/dt of (43), projected onto the box |Θ̂| ≤ θ_max."""
         rate = xi * (-(self.gamma * z2))
-        if theta.size and float(np.abs(theta).max()) >= self.theta_max:
+        if theta.size and np.any(np.abs(theta) >= self.theta_max):
             at_bound = (np.abs(theta) >= self.theta_max) & (rate * theta > 0)
             rate[at_bound] = 0.0
         return rate
@@ -86,6 +87,6 @@ class Approximator:
     def integrate(self, theta: np.ndarray, rate: np.ndarray, dt: float) -> np.ndarray:
         """Θ̂ + dt·rate, clipped to the box."""
         theta = theta + dt * rate
-        if math.isfinite(self.theta_max):  # clipping at ±inf changes nothing
+        if self._bounded:  # clipping at ±inf changes nothing
             theta = np.minimum(np.maximum(theta, -self.theta_max), self.theta_max)
         return theta

@@ -40,6 +40,7 @@ the α̇1 filter and the side each push pointed to; :meth:`AFRBC.compute` reads 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Mapping, Sequence
 
@@ -57,7 +58,9 @@ from elregion.regions import Region, TaskSpaceRegion
 from elregion.robot import Robot
 from elregion.trajectories import Reference
 
-__all__ = ["AFRBC"]
+__all__ = ["AFRBC", "TRACKING_RADIUS"]
+
+TRACKING_RADIUS = 1.6  # default tracking-region radius / the robot's reach (exo: 1 m / 0.61 m)
 
 
 class AFRBC(Controller):
@@ -95,6 +98,11 @@ class AFRBC(Controller):
         super().__init__(model, torque_limit)
         self.name = name
         n = model.n
+        if task_params.radius is None:
+            # The tracking region scales with the robot, so the pull's rate α_x k_p 2σ²/r²
+            # (σ ≈ the reach) is the same on any arm: with a fixed 1 m a UR10 pulled several
+            # times faster than its velocity loop and chattered, a hand hardly pulled at all.
+            task_params = dataclasses.replace(task_params, radius=TRACKING_RADIUS * model.reach)
         self.rp, self.tp, self.p = region_params, task_params, params
         self.task_regions = list(task_regions)
         M_home = np.diag(model.mass_matrix(model.q_home)).copy()
@@ -122,7 +130,6 @@ class AFRBC(Controller):
         finite = bool(np.all(np.isfinite(self.torque_limit)))
         self.budget = (1.0 - params.torque_reserve) * self.torque_limit \
             if params.torque_budget and finite else None
-        self._budget_floor = 0.05 * self.torque_limit
         # On a redundant arm the push acts in the task's null space: the task keeps priority.
         self._yield = region_params.pull_yields and not self.redundant
         self._push_band = max(1.0 - 1.0 / (1.0 + region_params.push_margin), 1e-6)
@@ -144,7 +151,12 @@ class AFRBC(Controller):
                 qr = np.asarray(q_range, dtype=float)
             else:
                 qr = np.stack([model.sample_lower, model.sample_upper], axis=1)
-            self.approximator = Approximator(params, qr, self.gamma)
+            if params.theta_max is None:  # half of each limit (50 N·m where there is none)
+                theta_max = np.where(np.isfinite(self.torque_limit), 0.5 * self.torque_limit,
+                                     50.0)
+            else:
+                theta_max = np.full(n, params.theta_max)
+            self.approximator = Approximator(params, qr, self.gamma, theta_max)
         self.rule_count = 0 if self.approximator is None else self.approximator.rule_count
         names = tuple(r.describe() for r in self.regions)
         self._channels = {
@@ -267,11 +279,22 @@ class AFRBC(Controller):
             # fighting; in the push band beyond b it acts whole and the arm rests where push
             # and pull balance.
             task_term = -self._without_inward(-task_term, pushes, band=True)
+        # The nominal velocity v0 of (33) first: it does not depend on A1.
+        if p.alpha1 == "projected":
+            v0 = ref.dq_d
+        elif p.alpha1 == "resolved":
+            v0 = self._resolved_rate(J, ref, dx, pushes)
+        else:
+            v0 = None
         budget_scale = 1.0
         if self.budget is not None:
-            push_part, task_term, budget_scale = self._fit_budget(
-                push_part, task_term, residual if terms.G is None else residual + terms.G,
-                terms.M)
+            # τ = c0 − (I + K2)A1 with c0 = −K2(q̇ − v0) + f̂ (up to the small ĈA1 and the
+            # correction of (33)): fit A1 so that τ stays within the limits less the reserve.
+            v_ref = ref.dq_d if v0 is None else v0
+            c0 = residual + self._feedforward(terms, ref, v_ref, state) - self._damping(
+                terms, dq - v_ref)
+            push_part, task_term, budget_scale = self._fit_budget(push_part, task_term, c0,
+                                                                  terms.M)
             eps_x = eps_x * budget_scale  # for s of (33): the pull's size, roughly
         A1 = push_part + task_term
 
@@ -283,22 +306,15 @@ class AFRBC(Controller):
         elif p.alpha1 == "simple":
             v = ref.dq_d
         else:
-            v0 = ref.dq_d if p.alpha1 == "projected" else self._resolved_rate(J, ref, dx,
-                                                                              pushes)
             v = v0 + A1 * ((s - float(A1 @ v0)) / (a2 + p.alpha1_eps))
         alpha1 = v - A1
         z2 = dq - alpha1
 
         # Feedforward f̂ ≈ Mα̇1 + Cα1 + G (41).
         alpha1_dot = state.alpha1_dot
-        if self.use_nominal:
-            if p.alpha_dot == "reference":
-                ff = terms.M @ ref.ddq_d + terms.C @ alpha1 + terms.G
-            else:
-                alpha1_dot = self._alpha1_rate(alpha1, h, state)
-                ff = terms.M @ alpha1_dot + terms.C @ alpha1 + terms.G
-        else:
-            ff = np.zeros(model.n)
+        if self.use_nominal and p.alpha_dot == "filtered":
+            alpha1_dot = self._alpha1_rate(alpha1, h, state)
+        ff = self._feedforward(terms, ref, alpha1, state, alpha1_dot)
         if xi is not None:
             ff += residual
             rate = self.approximator.rate(state.theta, xi, z2)
@@ -307,8 +323,7 @@ class AFRBC(Controller):
             robust = self.Lambda * np.minimum(np.maximum(z2 * (1.0 / p.boundary_layer), -1.0), 1.0)
         else:
             robust = self.Lambda * np.sign(z2)
-        damping = p.K2_bandwidth * (terms.M @ z2) if self.K2_matrix else self.K2 * z2
-        tau_raw = -A1 - damping + ff - robust
+        tau_raw = -A1 - self._damping(terms, z2) + ff - robust
         guard = 1.0
         if self.guard:
             tau_raw, guard = self._within_limits(tau_raw, residual if terms.G is None
@@ -367,6 +382,23 @@ class AFRBC(Controller):
                 motion = motion + (w * inward / norm) * grad
         return motion
 
+    def _feedforward(self, terms, ref: Reference, alpha1: np.ndarray, state: AFRBCState,
+                     alpha1_dot: np.ndarray | None = None) -> np.ndarray:
+        """The nominal part of f̂ ≈ M̂α̇1 + Ĉα1 + Ĝ (41) (zero without a nominal model)."""
+        if not self.use_nominal:
+            return np.zeros(self.model.n)
+        if self.p.alpha_dot == "reference":
+            acceleration = ref.ddq_d
+        else:
+            acceleration = state.alpha1_dot if alpha1_dot is None else alpha1_dot
+        return terms.M @ acceleration + terms.C @ alpha1 + terms.G
+
+    def _damping(self, terms, z2: np.ndarray) -> np.ndarray:
+        """K2 z2 [N·m]: K2 = κM̂(q), or the diagonal K2."""
+        if self.K2_matrix:
+            return self.p.K2_bandwidth * (terms.M @ z2)
+        return self.K2 * z2
+
     def _torque_image(self, velocity: np.ndarray, M: np.ndarray | None) -> np.ndarray:
         """(I + K2) w [N·m]: what a part w of A1 commands at rest (τ = −A1 − K2 z2, z2 = A1)."""
         if self.K2_matrix:
@@ -379,24 +411,29 @@ class AFRBC(Controller):
             return np.linalg.solve(self._eye_n + self.p.K2_bandwidth * M, image)
         return image / (1.0 + self.K2)
 
-    def _fit_budget(self, push: np.ndarray, pull: np.ndarray, static: np.ndarray,
+    def _fit_budget(self, push: np.ndarray, pull: np.ndarray, c0: np.ndarray,
                     M: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, float]:
-        """The push, then the pull, fitted into the torque budget left by holding the arm.
+        """The push, then the pull, fitted so that τ = c0 − (I + K2)A1 stays in the budget.
 
-        The push keeps the arm out of a region and comes first: scaled as a whole (its
-        direction is the way out). The pull gets what remains on each joint, clipped joint by
-        joint, so that a joint the push fills does not stop the pull on the others, and the
-        result changes continuously. Returns the push, the pull and the share of the pull's
-        torque image that was kept (1: untouched).
+        c0 is what the torque is without A1 (feedforward, damping of the velocity error); at
+        rest, on a start inside a region, all of (I + K2)A1 appears in the torque. The push
+        keeps the arm out of a region and comes first: scaled as a whole (its direction is the
+        way out). The pull gets what remains on each joint, clipped joint by joint, so that a
+        joint the push fills does not stop the pull on the others, and the result changes
+        continuously. Returns the push, the pull and the share of the pull's torque image that
+        was kept (1: untouched).
         """
-        room = np.maximum(self.budget - np.abs(static), self._budget_floor)
+        lo = np.minimum(c0 - self.budget, 0.0)  # (I + K2)A1 must lie in [lo, hi]
+        hi = np.maximum(c0 + self.budget, 0.0)
         image = self._torque_image(push, M)
-        peak = float(np.max(np.abs(image) / room))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            need = np.where(image > 0, image / hi, np.where(image < 0, image / lo, 0.0))
+        peak = float(np.max(need)) if need.size else 0.0
         if peak > 1.0:
             push = push / peak
             image = image / peak
         pull_image = self._torque_image(pull, M)
-        kept = np.clip(image + pull_image, -room, room) - image
+        kept = np.clip(image + pull_image, lo, hi) - image
         if np.array_equal(kept, pull_image):
             return push, pull, 1.0
         size = float(np.linalg.norm(pull_image))
