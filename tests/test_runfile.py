@@ -37,7 +37,7 @@ def test_saved_run_round_trips_and_its_metrics_recompute(run, tmp_path) -> None:
         gravity=data["gravity"], s=data["s"], rho=data["rho"],
         position_axes=data["position_axes"], diverged=False,
         joint_limit_excess=data["joint_limit_excess"], period=run.period,
-        theta=data["channel:theta"])
+        theta=data["channel:theta"], torque_limit=data["torque_limit"])
     assert again == run.metrics()
     assert not list(tmp_path.glob(".*part*"))
 
