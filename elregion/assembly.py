@@ -19,11 +19,18 @@ from elregion.discovery import find_singular_sets
 from elregion.exceptions import InvalidParameter
 from elregion.params import field_meta, per_joint
 from elregion.plants import Plant, check_plant_params, make_plant
-from elregion.regions import Region, TaskSpaceRegion, make_regions, task_regions_of
+from elregion.regions import (
+    Region,
+    TaskSpaceRegion,
+    joint_limit_regions,
+    limit_bands,
+    make_regions,
+    task_regions_of,
+)
 from elregion.registry import ControllerContext, controller_spec
 from elregion.robot import Robot
 from elregion.singularity import SingularityReport
-from elregion.trajectories import JointTrajectory, make_trajectory
+from elregion.trajectories import JointTrajectory, fit_to_limits, make_trajectory
 
 __all__ = ["DiscoveryCache", "Setup", "build", "check_inputs", "load_robot",
            "nonsingular_center"]
@@ -158,7 +165,9 @@ def check_inputs(robot: Robot, scenario: Scenario) -> _Inputs:
     if dq0.shape != (n,):
         raise InvalidParameter("dq0", dq0.tolist(), f"{n} values [rad/s], one per joint "
                                f"{robot.joint_names}")
-    make_trajectory(robot, scenario.trajectory, center=robot.q_home)
+    trajectory = make_trajectory(robot, scenario.trajectory, center=robot.q_home)
+    if scenario.trajectory.kind == "paper51" or scenario.trajectory.center is not None:
+        check_within_limits(robot, trajectory)  # a default one is fitted inside them
     check_plant_params(scenario.plant)
     limit = robot.effort if scenario.plant.torque_limit is None else per_joint(
         scenario.plant.torque_limit, n, "plant.torque_limit")
@@ -204,11 +213,17 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
     task_regions = task_regions_of(report, margin=tsp.internal_margin,
                                    transition=tsp.transition, Ni=tsp.Ni) \
         if tsp.internal_regions else []
+    if rp.joint_limits:
+        # The joints' stops, pushed from like singular sets (each band its own width).
+        control_regions = [*control_regions, *joint_limit_regions(robot, rp.limit_band)]
     trajectory = make_trajectory(robot, scenario.trajectory)
     if scenario.trajectory.kind != "paper51" and scenario.trajectory.center is None:
-        # Its swing about q_home, moved to a centre from which all of it keeps clear.
+        # Its swing about q_home, moved to a centre from which all of it keeps clear, and
+        # fitted inside the joint range, clear of the limit bands.
         center = nonsingular_center(robot, regions, swing=trajectory, task_regions=task_regions)
-        trajectory = make_trajectory(robot, scenario.trajectory, center=center)
+        trajectory = fit_to_limits(make_trajectory(robot, scenario.trajectory, center=center),
+                                   robot.lower, robot.upper,
+                                   LIMIT_CLEARANCE * limit_bands(robot, rp.limit_band))
     q_d0, _, _ = trajectory(0.0)
     q0 = inputs.q0 if inputs.q0 is not None else robot.check_configuration(q_d0, "q0")
     # The controller's model has its own Pinocchio data: it never shares the plant's, and it
@@ -229,6 +244,23 @@ def build(scenario: Scenario, preset: str = "custom", *, robot: Robot | None = N
     return Setup(scenario, preset, plant_robot, model, report, regions, control_regions,
                  task_regions, trajectory, controller, q0, inputs.dq0, inputs.torque_limit,
                  plant)
+
+
+LIMIT_CLEARANCE = 1.2
+"""The default trajectory keeps this many limit bands (``regions.limit_band``) from a stop."""
+
+
+def check_within_limits(robot: Robot, trajectory: JointTrajectory) -> None:
+    """Refuse a trajectory that asks a joint to go beyond its limits (:class:`InvalidParameter`)."""
+    lo, hi = trajectory.span()
+    tol = 1e-9
+    bad = np.flatnonzero((lo < robot.lower - tol) | (hi > robot.upper + tol))
+    if len(bad):
+        j = int(bad[0])
+        raise InvalidParameter(
+            "trajectory", f"{robot.joint_names[j]} over [{lo[j]:.4g}, {hi[j]:.4g}]",
+            f"a swing within the joint's limits [{robot.lower[j]:.4g}, {robot.upper[j]:.4g}] "
+            "(or no trajectory.center, for one fitted inside them)")
 
 
 def nonsingular_center(robot: Robot, regions: list[Region], clearance: float = 1.5,

@@ -93,6 +93,13 @@ class RegionParams:
     tuning: str = param("region", "str", "fuzzy tuning of beta/eta: off, tables (Tables I/II on "
                      "q_j and its rate), region (normalised distance and approach rate)",
                      choices=("off", "tables", "region"))
+    joint_limits: bool = param(True, "bool", "push the arm away from its joint limits like "
+                               "from a singular set (a band of width limit_band at each "
+                               "finite limit)")
+    limit_band: float = param(0.1, "float", "width of the band at a joint limit where the push "
+                              "acts [rad or m]", lo=0, lo_open=True)
+    limit_coefficient: float = param(1.0, "float", "coefficient of a joint limit's barrier [-]",
+                                     lo=0, lo_open=True)
     tuning_band: Any = param([1.0, 1.05], "pair", "region tuning: the band of ρ (in units of "
                              "the radius b) that the tuner's distance sets span, at the set "
                              "(0) to far (1): [0, 1 + push_margin] spreads them over the whole "

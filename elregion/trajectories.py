@@ -21,6 +21,7 @@ __all__ = [
     "JointTrajectory",
     "Reference",
     "ReferenceSamples",
+    "fit_to_limits",
     "make_trajectory",
     "sample_reference",
 ]
@@ -115,6 +116,37 @@ def make_trajectory(robot: Robot, params: TrajectoryParams,
         return JointTrajectory(center, zero, zero, zero, name="hold")
     return JointTrajectory(center, vec(params.amplitude, "amplitude"),
                            vec(params.frequency, "frequency"), vec(params.phase, "phase"))
+
+
+def fit_to_limits(trajectory: JointTrajectory, lower: np.ndarray, upper: np.ndarray,
+                  margin: np.ndarray) -> JointTrajectory:
+    """``trajectory`` moved and narrowed so that it keeps ``margin`` inside each joint's range.
+
+    Per joint with a finite range: the centre is clipped into [lower + m, upper − m] and the
+    amplitude reduced to what fits around it (sign kept); a range narrower than 2m gives its
+    middle, held. Joints without finite limits are left as they are.
+
+    Args:
+        trajectory: A sinusoid or hold (the default trajectory of a robot).
+        lower: Lower joint limits [rad or m], shape (n,).
+        upper: Upper joint limits [rad or m], shape (n,).
+        margin: Clearance from each limit [rad or m], shape (n,).
+    """
+    center = trajectory.center.copy()
+    amplitude = trajectory.amplitude.copy()
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    for j in np.flatnonzero(finite):
+        lo, hi = lower[j] + margin[j], upper[j] - margin[j]
+        if hi < lo:
+            lo = hi = 0.5 * (lower[j] + upper[j])
+        center[j] = min(max(center[j], lo), hi)
+        room = min(center[j] - lo, hi - center[j])
+        amplitude[j] = np.sign(amplitude[j]) * min(abs(amplitude[j]), room)
+    if not np.any(amplitude != 0):
+        zero = np.zeros_like(center)
+        return JointTrajectory(center, zero, zero, zero, name="hold")
+    return JointTrajectory(center, amplitude, trajectory.omega / (2 * np.pi), trajectory.phase,
+                           name=trajectory.name)
 
 
 class Reference(NamedTuple):

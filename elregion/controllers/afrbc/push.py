@@ -53,6 +53,8 @@ class PushResult(NamedTuple):
 
 def make_tuner(region: Region, params: RegionParams) -> Tuner:
     """The coefficient β/η of ``region`` as a function of (q, q̇, ρ, approach rate)."""
+    if region.kind == "limit":  # a joint limit: a plain barrier, no fuzzy tuning
+        return lambda q, dq, rho, approach: params.limit_coefficient
     fixed = params.beta if region.kind == "external" else params.eta
     if params.tuning == "off":
         return lambda q, dq, rho, approach: fixed
