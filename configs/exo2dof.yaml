@@ -8,7 +8,7 @@
 # overrides parts of it. See elregion/config.py for every key, its unit and its range.
 
 robot: exo2dof
-duration: 20.0            # [s], as the study figures of DESIGN.md §6
+duration: 20.0            # [s]: 2.5 periods (7.85 s) of the trajectory (51)
 dt: 0.001                 # [s], 1 kHz control, RK4 plant
 q0: [-0.5, 0.05]          # [rad]: start inside the external singular region (q2 = 0)
 seed: 0

@@ -1,4 +1,4 @@
-"""Discovery of a robot's singular sets from its task Jacobian (DESIGN: any robot, no hand work).
+"""Discovery of a robot's singular sets from its task Jacobian (any robot, no hand work).
 
 :func:`find_singular_sets` samples the joint space within its limits, descends the singularity
 measure s(q) to its zeros, finds which joints each zero depends on, clusters the zeros into sets
@@ -74,7 +74,7 @@ def _normal_space(
 
 
 def _classify(robot: Robot, q: np.ndarray) -> tuple[str, str]:
-    """External/internal and outer/inner/none from the second-order (fold) test of DESIGN.md §3.
+    """External/internal and outer/inner/none from the second-order (fold) test.
 
     At a singular q* with lost task direction u, the tool moves to second order only along the
     kernel K of J. If the quadratic form Kᵀ H_u K (H_u = Σ_r u_r ∂²x_r/∂q²) is semidefinite,

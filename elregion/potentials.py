@@ -1,4 +1,4 @@
-r"""The paper's potential energies and their gradients, with the errata of DESIGN.md §2 fixed.
+r"""The paper's potential energies and their gradients, with the printed errata fixed.
 
 Joint space, eq. (15) and (27). For each singular region i with normalised distance ρ_i(q)
 (:mod:`elregion.singularity`), region function f_i = s_i (1/ρ_i² − 1) (s_i = 1, or 1/b² for the
@@ -8,12 +8,12 @@ paper's (9)/(10)) and coefficient c_i (β for external, η for internal regions)
     P_s = α_s \sum_i \frac{c_i}{N} \max(f_i, 0)^N, \qquad
     Δε_q = ∂P_s/∂q = α_s \sum_i c_i \max(f_i, 0)^{N-1} ∂f_i/∂q .
 
-The raw gradient grows like ρ⁻⁵ near a set (DESIGN §2: 10⁶·β at q2 = 0.05 rad with the printed
+The raw gradient grows like ρ⁻⁵ near a set (10⁶·β at q2 = 0.05 rad with the printed
 scaling), so each region's push may be capped at ``push_max`` [rad/s]: its magnitude is limited,
 its direction kept. Because a capped 1-D field is still a gradient (of a potential with a linear
 tail), the capped push of a set ``q_j = c`` remains the gradient of a potential.
 
-Task space, eqs. (16)–(22) and (28)–(30), read as follows (DESIGN §2.1, §2.6):
+Task space, eqs. (16)–(22) and (28)–(30), read as follows (the README lists every departure from the print):
 
 * tracking region (16): f_E = Σ_j (Δx_j / r)^{N_e} − 1 with a constant radius r [m];
 * P_E (17) = (k_p/N)(1 − min(0, f_E)^N); its gradient is

@@ -521,8 +521,8 @@ class Robot:
     def kinematic_hessian(self, q: np.ndarray) -> np.ndarray:
         """∂J/∂q at ``q``: array H of shape (m, n, n) with ``H[:, j, k] = ∂J[:, j]/∂q_k``.
 
-        Pinocchio's Python binding returns the (6, n, n) tensor with a column-major buffer
-        (DESIGN.md §3); it is reordered here and checked against finite differences in the tests.
+        Pinocchio's Python binding returns the (6, n, n) tensor with a column-major buffer;
+        it is reordered here and checked against finite differences in the tests.
         """
         return self.jacobian_and_hessian(q)[1]
 

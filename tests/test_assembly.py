@@ -91,6 +91,7 @@ def test_control_regions_reach_further_by_the_push_margin(build) -> None:
         assert control.describe() == region.describe()
 
 
+@pytest.mark.slow
 def test_urdf_only_robot_starts_outside_its_singular_regions(build) -> None:
     # UR5's zero posture is singular (elbow and wrist); the default trajectory moves away.
     setup = build(Scenario(robot="ur5", duration=0.1))

@@ -152,6 +152,7 @@ def test_bad_choice() -> None:
 
 
 # ----------------------------------------------------------------------------- bench
+@pytest.mark.slow
 def test_bench_json_schema(tmp_path) -> None:
     out = tmp_path / "bench.json"
     assert main(["bench", "--robots", "exo2dof", "--controllers", "dls,afrbc", "--steps", "50",
@@ -228,6 +229,7 @@ def test_outputs_appear_together_or_not_at_all(tmp_path, monkeypatch) -> None:
     assert old.read_text() == "previous"
 
 
+@pytest.mark.slow
 def test_a_whole_set_of_outputs_is_written(tmp_path) -> None:
     ran = run("simulate", "--duration", "0.2", "--quiet", "--json", str(tmp_path / "m.json"),
               "--out", str(tmp_path / "r.npz"), "--plots", str(tmp_path / "plots"))

@@ -99,6 +99,7 @@ def test_exo_page_draws_both_bands_both_paths_and_the_whole_run(exo_run, tmp_pat
 
 
 # ----------------------------------------------------------------------------- 3-D robot
+@pytest.mark.slow
 def test_ur5_regions_are_drawn_where_the_run_met_them(ur5_wrist_run) -> None:
     setup, result = ur5_wrist_run
     traces = region_shapes(setup, result=result)
@@ -120,6 +121,7 @@ def test_ur5_regions_are_drawn_where_the_run_met_them(ur5_wrist_run) -> None:
     assert region_shapes(setup) == []  # a 3-D robot's regions need the run
 
 
+@pytest.mark.slow
 def test_a_region_only_approached_is_marked_not_traced(ur5_wrist_run) -> None:
     setup, result = ur5_wrist_run
     rho = np.full_like(result.rho, 5.0)
@@ -137,6 +139,7 @@ def test_stretches_bridge_short_exits() -> None:
     assert export._stretches(np.zeros(4, dtype=bool), 3) == []
 
 
+@pytest.mark.slow
 def test_ur5_page_draws_traces_not_shells_and_fits_the_budget(ur5_wrist_run, tmp_path) -> None:
     setup, result = ur5_wrist_run
     out = tmp_path / "ur5.html"
@@ -147,6 +150,7 @@ def test_ur5_page_draws_traces_not_shells_and_fits_the_budget(ur5_wrist_run, tmp
     assert projected_size(out, 1.0) < 0.6 * SIZE_BUDGET  # 11.6 MB before meshes were simplified
 
 
+@pytest.mark.slow
 def test_panda_page_of_a_short_run_is_under_the_per_second_budget(tmp_path) -> None:
     panda = Robot.from_name("panda")
     t = np.arange(0.0, 1.0 + 5e-4, 1e-3)

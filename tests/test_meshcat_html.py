@@ -213,6 +213,7 @@ def test_twenty_second_kilohertz_run_stays_well_under_budget(exo: Robot, tmp_pat
     assert len(keys) == 601 and keys[-1]["time"] == pytest.approx(600.0)
 
 
+@pytest.mark.slow
 def test_ur5_meshes_are_embedded_simplified_one_flat_geometry_per_colour(tmp_path: Path) -> None:
     ur5 = Robot.from_name("ur5")
     t = np.linspace(0.0, 1.0, 101)
@@ -528,6 +529,7 @@ def test_browser_detectors_catch_an_error_and_a_fetch(tmp_path: Path) -> None:
     assert fetched == ["http://example.com/x.png"]
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 @browser
 def test_exported_page_shows_the_arm_in_two_poses_without_errors(
@@ -551,6 +553,7 @@ def test_exported_page_shows_the_arm_in_two_poses_without_errors(
     assert moved > 0.3  # two different poses
 
 
+@pytest.mark.slow
 @pytest.mark.browser
 @browser
 def test_ur5_simplified_meshes_show_in_the_browser(tmp_path: Path) -> None:

@@ -46,6 +46,7 @@ def test_ur5_starts_inside_a_singular_region_and_leaves(run) -> None:
     assert r.metrics()["exit_singular_region_s"] <= 0.5
 
 
+@pytest.mark.slow
 def test_panda_pushes_in_the_null_space_of_its_redundant_task(build) -> None:
     setup = build(scenario("panda", "reach", duration=0.2))
     ctrl = setup.controller
@@ -65,6 +66,7 @@ def test_inverse_jacobian_blows_up_where_afrbc_does_not(run, preset) -> None:
         "min_singularity_measure"]
 
 
+@pytest.mark.slow
 def test_panda_started_stretched_blows_up_the_inverse_not_afrbc(run) -> None:
     # edge starts on the stretched set of the tool position (σ_min ≈ 1e-5 m): the plain inverse
     # commands tens of times the URDF effort limits, AFRBC and DLS stay within them.
@@ -89,6 +91,7 @@ def test_a_robot_no_test_names_runs_from_its_urdf_alone(build, text, write_urdf)
     assert not m["diverged"] and m["task_rmse_m"] < 5e-3
 
 
+@pytest.mark.slow
 def test_pose_runs_report_their_orientation_error(run) -> None:
     # The pose task's orientation is measured as the angle of R R_dᵀ, next to the position.
     _, pose = run("ur5", "elbow_pose", duration=1.0)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import os
 import subprocess
@@ -11,12 +12,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from elregion.assembly import Setup
 from elregion.config import PlantParams, Scenario, SingularityParams, TrajectoryParams
 from elregion.exceptions import ConfigError, InvalidParameter
 from elregion.metrics import METRICS, metrics_from_arrays
 from elregion.plants import PinocchioPlant, make_plant
 from elregion.plants.base import _nonnegative_impulse
 from elregion.sim import simulate
+from elregion.trajectories import JointTrajectory
 from tests.conftest import EXO_URDF, ROOT
 
 HAS_MUJOCO = importlib.util.find_spec("mujoco") is not None
@@ -40,19 +43,27 @@ def limited_urdf(tmp_path_factory) -> Path:
 
 
 def _swing(urdf: Path, **plant) -> Scenario:
-    """DLS tracking an elbow swing of 0.5 ± 0.4 rad at 1 Hz: past each stop once."""
+    """DLS holding the elbow at 0.5 rad (a scenario refuses a reference beyond the limits)."""
     return Scenario(urdf=str(urdf), controller="dls", duration=1.0, q0=(0.0, 0.5),
-                    trajectory=TrajectoryParams(kind="sinusoid", center=(0.0, 0.5),
-                                                amplitude=(0.0, 0.4), frequency=(0.0, 1.0)),
+                    trajectory=TrajectoryParams(kind="hold", center=(0.0, 0.5)),
                     singularities=SingularityParams(samples=16),
                     plant=PlantParams(**plant))
+
+
+def _past_the_stops(setup: Setup) -> Setup:
+    """``setup`` with an elbow reference of 0.5 ± 0.4 rad at 1 Hz: past each stop once."""
+    swing = JointTrajectory(np.array([0.0, 0.5]), np.array([0.0, 0.4]), np.array([0.0, 1.0]),
+                            np.zeros(2))
+    setup.controller.set_trajectory(swing)
+    return dataclasses.replace(setup, trajectory=swing)
 
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_hard_limits_keep_the_plant_inside_and_the_metric_says_so(build, limited_urdf,
                                                                   engine) -> None:
-    on = simulate(build(_swing(limited_urdf, engine=engine)))
-    off = simulate(build(_swing(limited_urdf, engine=engine, joint_limits=False)))
+    on = simulate(_past_the_stops(build(_swing(limited_urdf, engine=engine))))
+    off = simulate(_past_the_stops(build(_swing(limited_urdf, engine=engine,
+                                                joint_limits=False))))
     assert on.engine == off.engine == engine and not (on.diverged or off.diverged)
     # The reference goes to 0.9 and 0.1: with the stops, the elbow ends on them...
     assert np.all(on.q[:, 1] >= LO) and np.all(on.q[:, 1] <= HI)

@@ -121,6 +121,7 @@ def _close(a: dict, b: dict, rtol: float = 1e-9) -> None:
             assert a[key] == b[key], key
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("config", "duration", "controller"), [
     (None, 1.0, "afrbc"), ("ur5", 0.5, "dls")])
 def test_the_closed_loop_reproduces_the_pinocchio_plant(build, config, duration,

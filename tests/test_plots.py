@@ -55,12 +55,14 @@ def test_registry_lists_the_expected_files():
     assert list(FIGURES) == EXPECTED
 
 
+@pytest.mark.slow
 def test_plot_run_writes_every_figure(afrbc_run, tmp_path):
     out = tmp_path / "plots"  # created: its parent exists
     paths = plot_run(afrbc_run, out)
     _check_pngs(paths, out)
 
 
+@pytest.mark.slow
 def test_a_controller_without_coefficients_still_gets_every_figure(dls_run, tmp_path):
     assert not {"coefficients", "k_p", "theta_norm"} & set(dls_run.channels)
     assert {"sigma_min", "damping"} <= set(dls_run.channels)  # drawn in channels.png
@@ -83,6 +85,7 @@ def test_plots_read_regions_and_channels_from_the_run_not_from_constants(afrbc_r
                                                 "s", "budget_scale", "torque_guard"]
 
 
+@pytest.mark.slow
 def test_huge_and_non_finite_values_are_drawn(afrbc_run, tmp_path):
     # What the paper preset does (1e7 N·m commands) and a run cut by a divergence (NaN tail).
     k = len(afrbc_run.t)

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -18,6 +20,7 @@ def _block(marker: str) -> str:
     return match.group(1)
 
 
+@pytest.mark.slow
 def test_library_example_runs_as_printed() -> None:
     code = _block("<!-- api-example -->")
     env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -38,6 +41,7 @@ def test_setup_commands_are_what_ci_runs() -> None:
     assert "<!-- ci:begin -->" in (ROOT / ".ci" / "run").read_text()
 
 
+@pytest.mark.slow
 def test_add_your_own_controller_runs_as_printed(capsys) -> None:
     import types
 

@@ -90,6 +90,7 @@ def test_ur5_pose_sets(ur5: Robot, report_of) -> None:
     assert set(coupled[0].joint_names) == {"shoulder_lift_joint", "elbow_joint", "wrist_1_joint"}
 
 
+@pytest.mark.slow
 def test_panda_completes_and_reports_sets(panda: Robot, report_of) -> None:
     report = report_of(panda)
     assert report.sets and report.converged > 0

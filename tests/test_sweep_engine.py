@@ -121,6 +121,7 @@ def http_status(port: int, path: str) -> int:
 
 
 # ----------------------------------------------------------------------------- the sweep
+@pytest.mark.slow
 def test_sweep_rows_statuses_and_csv(full) -> None:
     d, outcome, out = full
     assert outcome.complete and not outcome.interrupted and outcome.kept == []
@@ -159,6 +160,7 @@ def test_sweep_rows_statuses_and_csv(full) -> None:
     assert not list(out.parent.glob(".*part*"))
 
 
+@pytest.mark.slow
 def test_sweep_rows_match_runs_one_by_one(full) -> None:
     """(a) A row is the run of its scenario with its seed and q0, done in-process."""
     d, outcome, _ = full
@@ -171,6 +173,7 @@ def test_sweep_rows_match_runs_one_by_one(full) -> None:
         assert {k: row[k] for k in METRICS} == metrics  # bit-identical
 
 
+@pytest.mark.slow
 def test_worker_side_failure_is_a_row_and_samples_1_runs_the_scenario(client) -> None:
     """(b) A setting that passes validation but fails in build (q0 of 3 joints) is a row."""
     d = definition(["q0=-0.4:0.1,0:0:0", "duration=0.3", FAST], samples=1, seed=None)
@@ -185,6 +188,7 @@ def test_worker_side_failure_is_a_row_and_samples_1_runs_the_scenario(client) ->
         elregion.build(scenario, d.preset)).metrics()
 
 
+@pytest.mark.slow
 def test_seed_counts_with_one_sample_and_rows_keep_their_identity(client, tmp_path) -> None:
     """--seed with --samples 1 draws the runs: same seed, same rows; other seed, other rows."""
     params = ["mass_error=0,0.2", "duration=0.2", FAST]
@@ -230,6 +234,7 @@ def test_diverged_row_has_its_time_and_error(client, tmp_path) -> None:
 
 
 # ----------------------------------------------------------------------------- resume
+@pytest.mark.slow
 def test_resume_reruns_only_missing_rows(full, client, tmp_path) -> None:
     """(c) Rows deleted from the CSV (and failed rows) are run again; the rest are kept."""
     d, outcome, out = full
@@ -251,6 +256,7 @@ def test_resume_reruns_only_missing_rows(full, client, tmp_path) -> None:
     assert without_run_time(data_rows(partial)) == without_run_time(data_rows(out))
 
 
+@pytest.mark.slow
 def test_complete_csv_starts_no_cluster(full, tmp_path, monkeypatch) -> None:
     """Every ok row kept; the failed settings are retried, fail validation again, run nothing."""
     d, outcome, out = full
@@ -263,6 +269,7 @@ def test_complete_csv_starts_no_cluster(full, tmp_path, monkeypatch) -> None:
     assert copy.read_text() == out.read_text()
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_finished_rows_and_resumes(client, full, tmp_path) -> None:
     d, outcome, out = full
     path = tmp_path / "interrupted.csv"
@@ -381,6 +388,7 @@ def test_cli_ctrl_c_is_one_line_exit_130(local, tmp_path, capsys, monkeypatch) -
     assert captured.out == ""
 
 
+@pytest.mark.slow
 def test_cli_one_worker_gives_the_same_rows(full, tmp_path, capsys) -> None:
     """(e) A 1-worker LocalCluster (made by cmd_sweep) writes the rows of the 2-worker one."""
     _, _, out = full
@@ -398,6 +406,7 @@ def test_cli_one_worker_gives_the_same_rows(full, tmp_path, capsys) -> None:
     assert "failed x4" in captured.out
 
 
+@pytest.mark.slow
 def test_cli_on_an_existing_scheduler_gives_the_local_rows(client, tmp_path) -> None:
     """--scheduler ADDRESS: the rows of the same sweep run on the local cluster."""
     params = ["b_E=-1,0.2", "duration=0.3", FAST]
@@ -418,6 +427,7 @@ def test_cli_on_an_existing_scheduler_gives_the_local_rows(client, tmp_path) -> 
     assert [r["status"] for r in rows] == ["failed", "ok"]
 
 
+@pytest.mark.slow
 def test_killed_cli_sweep_prints_nothing_and_listens_on_loopback_only(tmp_path) -> None:
     """A real `elregion sweep`: once its LocalCluster is up, every listening socket of its
     process tree is on 127.0.0.1; SIGKILL then leaves stderr empty (no resource_tracker

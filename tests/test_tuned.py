@@ -51,6 +51,7 @@ def _key(r: SettingResult) -> tuple[float, float, float]:
     return (r.setting.beta, r.setting.k_p, r.setting.k_x)
 
 
+@pytest.mark.slow
 def test_the_choice_is_the_argmin_of_rmse_over_the_runs_made_by_hand(tuning, by_hand) -> None:
     t = tuning
     # The line search: the 2 x 2 beta x k_p grid at k_x = 1, then k_x = 10 at the best.
@@ -68,6 +69,7 @@ def test_the_choice_is_the_argmin_of_rmse_over_the_runs_made_by_hand(tuning, by_
     assert best.task_rmse_m == min(m["task_rmse_m"] for m in by_hand.values())
 
 
+@pytest.mark.slow
 def test_the_effort_best_setting_within_the_tolerance(tuning, by_hand) -> None:
     t = tuning
     bound = min(m["task_rmse_m"] for m in by_hand.values()) * 1.02
@@ -99,6 +101,7 @@ def test_decide_rules_on_synthetic_rows() -> None:
         _decide([row(1, None, None, "failed")], 0.02, "rmse")
 
 
+@pytest.mark.slow
 def test_tuning_is_deterministic(tuning) -> None:
     again = tune(scenario(), use_cache=False)
     assert again.results == tuning.results and again.chosen == tuning.chosen
@@ -106,6 +109,7 @@ def test_tuning_is_deterministic(tuning) -> None:
     assert not again.from_cache and not tuning.from_cache
 
 
+@pytest.mark.slow
 def test_a_second_build_does_not_tune_again(monkeypatch) -> None:
     calls = []
     kept = tuned.cache_size()
@@ -133,6 +137,7 @@ def test_a_second_build_does_not_tune_again(monkeypatch) -> None:
     assert sum(calls) == 6 and tuned.cache_size() == kept + 2
 
 
+@pytest.mark.slow
 def test_the_controller_is_region_at_the_chosen_coefficients(tuning) -> None:
     setup = build(scenario())
     ctrl = setup.controller
@@ -159,6 +164,7 @@ def test_the_controller_is_region_at_the_chosen_coefficients(tuning) -> None:
     assert not any(name.startswith("tun") for name in ctrl.channels)  # logs nothing new
 
 
+@pytest.mark.slow
 def test_no_recursion_the_grid_runs_region(monkeypatch) -> None:
     names = []
     real_region, real_tuned = builtin.region, builtin.region_tuned
@@ -180,6 +186,7 @@ def test_no_recursion_the_grid_runs_region(monkeypatch) -> None:
         tune(scenario())
 
 
+@pytest.mark.slow
 def test_robots_without_internal_task_regions_do_not_search_k_x(tuning) -> None:
     sc = scenario(**{"task_space.internal_regions": False, "task_space.k_x": 4.0,
                      "region_tuned.k_p": "10"})
@@ -188,6 +195,7 @@ def test_robots_without_internal_task_regions_do_not_search_k_x(tuning) -> None:
     assert t.grid["k_x"] is None and t.chosen.setting.k_x == 4.0 and t.k_x_inert is None
 
 
+@pytest.mark.slow
 def test_the_full_grid_mode_runs_the_product(tuning) -> None:
     t = tune(scenario(**{"region_tuned.k_x_search": "grid", "region_tuned.k_p": "10"}))
     assert [_key(r) for r in t.results] == [(1, 10, 1), (1, 10, 10), (10, 10, 1), (10, 10, 10)]
@@ -212,6 +220,7 @@ def test_a_grid_too_large_is_refused() -> None:
         tuned.check_params(RegionTunedParams(beta=many, k_p=many), None)
 
 
+@pytest.mark.slow
 def test_compare_reports_the_choice_under_params(tmp_path, tuning) -> None:
     out = tmp_path / "c.json"
     args = ["compare", "--controllers", "region,region_tuned", "--duration", "1", "--quiet",

@@ -195,6 +195,7 @@ def test_only_floating_robots_run_nothing(capsys) -> None:
 
 
 # ----------------------------------------------------------------------------- end to end
+@pytest.mark.slow
 def test_a_tiny_zoo_writes_the_sweep_csv_and_json_and_resumes(tmp_path, capsys) -> None:
     out, js = tmp_path / "zoo.csv", tmp_path / "zoo.json"
     argv = ["zoo", "--robots", "exo2dof,a1", "--controllers", "dls,servo", "--duration", "0.5",

@@ -3,7 +3,7 @@ r"""Fuzzy basis functions ξ(x) of the adaptive approximator Θ̂ᵀξ (paper eq
 * :class:`FuzzyBasis`, ξ(x) over any inputs, with a pure-Python scalar call and a vectorised
   :meth:`FuzzyBasis.batch`;
 * :class:`PerJointBasis`, one small basis per joint, so the rule count grows linearly with the
-  number of joints (DESIGN §2.8, §3);
+  number of joints;
 * :class:`JointGaussianBasis`, the per-joint Gaussian bases of the controller evaluated for all
   joints in one vectorised pass.
 
@@ -199,7 +199,7 @@ class PerJointBasis:
     """One small :class:`FuzzyBasis` per joint, each over that joint's own inputs.
 
     The cost and the rule count grow linearly with the number of joints instead of as
-    ``p^(2n)`` for one basis over all of (q, q̇) (DESIGN §2.8, §3).
+    ``p^(2n)`` for one basis over all of (q, q̇).
 
     Args:
         bases: One basis per joint.

@@ -9,7 +9,7 @@ Conventions:
   leaves ``[min consequent, max consequent]`` and Gaussian weights never underflow to 0/0.
   NaN propagates.
 * :func:`gaussian` is ``exp(-((x - centre) / sigma)**2)``: ``sigma`` is the full denominator. The
-  experiment's printed membership lacks the square (DESIGN erratum 5) and eq. (21) writes
+  experiment's printed membership lacks the square (an erratum) and eq. (21) writes
   ``exp(-((x - ι) / (2σ))**2)``; eq. (21)'s σ is our ``sigma / 2``.
 
 A variable precomputes its sets at construction, and its scalar path (``_window``) is pure
@@ -63,7 +63,7 @@ def gaussian(x: ArrayLike, centre: ArrayLike, sigma: ArrayLike) -> FloatOrArray:
     """Gaussian membership ``exp(-((x - centre) / sigma)**2)``.
 
     ``sigma`` is the whole denominator: this is the experiment's membership with its missing
-    square restored (DESIGN erratum 5). Eq. (21), ``exp(-((x - ι) / (2σ))**2)``, is this function
+    square restored (an erratum). Eq. (21), ``exp(-((x - ι) / (2σ))**2)``, is this function
     with ``sigma = 2σ``.
 
     Args:

@@ -10,7 +10,7 @@ The printed tables have one row per label of the *second* input and one column p
 *first* input, and the systems are called as ``system(first, second)``. Inputs are clamped to
 their universes, so each output stays in ``[1, 10]``.
 
-Designed k_p and k_x tables (DESIGN §2.7: the paper does not print them). Both use Gaussian sets
+Designed k_p and k_x tables (the paper does not print them). Both use Gaussian sets
 NB NS ZO PS PB evenly spaced over the universe with ``sigma`` equal to half the set spacing
 (0.005 for k_p, 0.025 for k_x: a neighbouring set weighs e⁻⁴ ≈ 0.02 at a centre, so each
 cell's consequent is nearly reached there, while halfway between centres both sets weigh e⁻¹),

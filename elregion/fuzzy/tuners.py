@@ -63,7 +63,7 @@ class RegionTuner:
     """Fuzzy coefficient of a singular region's potential, defined relative to the region.
 
     The paper's Tables I/II place their q2 sets 1.05 rad apart while the region radius is
-    0.26 rad, so β hardly varies inside the region (DESIGN §2). This tuner keeps the tables'
+    0.26 rad, so β hardly varies inside the region. This tuner keeps the tables'
     semantics but reads them as functions of the normalised distance to the set
     ``rho = d / b`` (triangular sets at 0, 1/3, 2/3, 1) and the approach rate
     ``a = -dd/dt`` (triangular sets at −1, −0.5, 0, 0.5, 1 times ``rate_scale``), with product

@@ -5,7 +5,7 @@ singular regions (:class:`RegionShape`, :class:`RegionTrace`), animates the robo
 run and writes one HTML file that opens offline in any browser (the viewer's JavaScript and
 every mesh are embedded; nothing is fetched).
 
-How it works (DESIGN.md §7), one concept per module:
+How it works, one concept per module:
 
 - :mod:`.server`: meshcat's ``zmqserver`` in a child process bound to loopback on free ports,
   always stopped; the scene is sent to it and ``static_html()`` asks it for the page.
