@@ -354,7 +354,8 @@ class ValueRegion(Region):
         kind, radius, normalized, label, sets: As :class:`Region`.
     """
 
-    def __init__(self, joints: Sequence[int], values: Sequence[float], n: int, *, kind: str,
+    def __init__(self, joints: Sequence[int] | np.ndarray, values: Sequence[float] | np.ndarray,
+                 n: int, *, kind: str,
                  radius: float, revolute: np.ndarray, normalized: bool = True,
                  label: str | None = None, sets: Sequence[SingularSet] = ()) -> None:
         joint_list = [int(j) for j in joints]

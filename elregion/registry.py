@@ -276,7 +276,7 @@ def param_sections() -> Mapping[str, type]:
     _load_entry_points()
     out: dict[str, type] = {}
     for spec in _REGISTRY.values():
-        if spec.param_section is not None:
+        if spec.param_section is not None and spec.params is not None:
             out.setdefault(spec.param_section, spec.params)
     return out
 

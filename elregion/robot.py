@@ -222,7 +222,7 @@ class Robot:
             MasslessLink: Naming the joint and the link it moves.
         """
         rng = np.random.default_rng(2024)
-        lowest, vector = np.inf, None
+        lowest, vector = np.inf, np.zeros(self.n)
         for q in rng.uniform(self.sample_lower, self.sample_upper,
                              size=(_INERTIA_SAMPLES, self.n)):
             values, vectors = np.linalg.eigh(self.mass_matrix(q))

@@ -58,7 +58,7 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> None:
     if result.joint_limit_excess is not None:
         arrays["joint_limit_excess"] = result.joint_limit_excess
     with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)
+        np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arrays)  # type: ignore[arg-type]
 
 
 def load_result(path: str | os.PathLike[str]) -> SimulationResult:

@@ -229,8 +229,10 @@ def _sort_mimics(root: ET.Element) -> tuple[dict[str, str], dict[str, str]]:
     ``<mimic>`` is removed, so that the model is still built (the joint then moves on its own,
     which is right for a held joint and is refused for a controlled one).
     """
-    moving = {j.get("name"): j for j in root.findall("joint") if j.get("type") in MOVING_TYPES}
-    mimics, uncoupled = {}, {}
+    moving = {str(j.get("name")): j for j in root.findall("joint")
+              if j.get("type") in MOVING_TYPES}
+    mimics: dict[str, str] = {}
+    uncoupled: dict[str, str] = {}
     for name, joint in moving.items():
         mimic = joint.find("mimic")
         if mimic is None:

@@ -119,16 +119,16 @@ def check_structure(where: Path, root: ET.Element) -> None:
         dup = sorted(str(n) for n, k in Counter(names).items() if k > 1)
         if dup:
             raise MalformedURDF(f"invalid URDF {where}: duplicate {kind} name(s) {dup[:10]}")
-    names = {str(link.get("name")) for link in links}
+    link_names = {str(link.get("name")) for link in links}
     parent_of: dict[str, tuple[str, ET.Element]] = {}
     for joint in joints:
-        parent, child = _check_joint(where, joint, names)
+        parent, child = _check_joint(where, joint, link_names)
         if child in parent_of:
             raise MalformedURDF(f"invalid URDF {where}: link {child!r} is the child of two "
                                 f"joints ({parent_of[child][1].get('name')!r}, "
                                 f"{joint.get('name')!r}): not a tree")
         parent_of[child] = (parent, joint)
-    _check_tree(where, names, parent_of)
+    _check_tree(where, link_names, parent_of)
     for link in links:
         _check_link(where, link)
 

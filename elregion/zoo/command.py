@@ -30,14 +30,14 @@ EPILOG = """\
 robots: every name elregion knows (the bundled exo2dof, then example-robot-data's robots) is
 loaded; floating-base robots (legged, humanoids, drones) are not arms and are skipped and
 counted; a robot that fails to load is listed with the reason. Each loadable robot runs the
-generic scenario (configs/generic.yaml: 20 s unless --duration, 20 %% mass error, sensor noise,
+generic scenario (configs/generic.yaml: 20 s unless --duration, 20 % mass error, sensor noise,
 a sinusoid clear of the singular regions) once per controller.
 
 status: ok; failed_to_track when, over the metrics' window (t >= 5 s, or a short run's second
 half), the position RMSE is above 20 mm, the orientation RMSE of a pose task above 0.2 rad, or
-the torque is pinned at the limits (the largest commanded |tau| reaches 2x the robot's largest
-effort limit: the metrics hold no saturation fraction yet; a robot with a joint without limit
-is not judged on torque); diverged (a runaway state); failed (an error, with its message).
+the torque is pinned at the limits (some joint's command at or beyond its limit in more than
+5 % of the samples; a robot with a joint without limit is not judged on torque);
+diverged (a runaway state); failed (an error, with its message).
 
 files (--out zoo.csv): the CSV and sidecar of `elregion sweep` (see elregion sweep --help),
 with robot and controller as the swept parameters; rerunning the same zoo on it keeps the

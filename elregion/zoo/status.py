@@ -6,15 +6,12 @@ A run the sweep engine finished (``ok``) is ``ok`` in the zoo only if it tracked
 * the position RMSE is above :data:`POSITION_RMSE_LIMIT_M` (20 mm), or
 * the orientation RMSE of a pose task is above :data:`ORIENTATION_RMSE_LIMIT_RAD` (0.2 rad,
   11.5°), or
-* the torque is pinned at the limits. With a saturation fraction (the share of the window's
-  samples in which some joint's commanded torque is at or beyond its limit), pinned means
-  more than :data:`SATURATION_FRACTION_LIMIT` (5 %). The metrics of
-  :data:`elregion.metrics.METRICS` hold no such fraction yet, only the largest commanded |τ|
-  over the run and the joints; then pinned means that this reached
-  :data:`TORQUE_RATIO_LIMIT` (2) times the largest effort limit of the robot: at least one
-  joint was asked for twice what the strongest drive can give, so the arm was not doing what
-  the law computed. A robot with a joint that has no limit in its URDF (inf) cannot be judged
-  so (its largest |τ| may be that joint's) and is not flagged;
+* the torque is pinned at the limits: the metric ``saturation_fraction`` (the share of the
+  window's samples in which some joint's commanded torque is at or beyond its limit) is above
+  :data:`SATURATION_FRACTION_LIMIT` (5 %). A row without that metric (a CSV written before it
+  existed) falls back on the largest commanded |τ|: pinned when it reached
+  :data:`TORQUE_RATIO_LIMIT` (2) times the largest effort limit of the robot. A robot with a
+  joint that has no limit in its URDF (inf) has no saturation fraction and is not flagged;
 * or an error is missing (no finite RMSE: nothing shows that it tracked).
 
 ``diverged`` and ``failed`` (an error, with its message) are the engine's statuses, kept.

@@ -104,6 +104,8 @@ class AFRBC(Controller):
             # times faster than its velocity loop and chattered, a hand hardly pulled at all.
             task_params = dataclasses.replace(task_params, radius=TRACKING_RADIUS * model.reach)
         self.rp, self.tp, self.p = region_params, task_params, params
+        assert task_params.radius is not None
+        self.tracking_radius = float(task_params.radius)  # [m]
         self.task_regions = list(task_regions)
         M_home = np.diag(model.mass_matrix(model.q_home)).copy()
         # K2 null: the inertia-weighted gain K2(q) = κ M̂(q), a velocity loop of bandwidth κ in
@@ -245,7 +247,7 @@ class AFRBC(Controller):
         x_pos = terms.x[pos]
         k_x, k_x_state = self._task_region_gains(x_pos, xdot[pos], h, state.k_x)
         pull = task_pull(dx, x_pos, self._pos_rows, self.task_regions, k_p, k_x,
-                         alpha_x=tp.alpha_x, radius=tp.radius, N=self.rp.N, Ne=tp.Ne,
+                         alpha_x=tp.alpha_x, radius=self.tracking_radius, N=self.rp.N, Ne=tp.Ne,
                          printed=tp.printed)
         eps_x = pull.pull
         task_term = J.T @ eps_x
@@ -316,6 +318,7 @@ class AFRBC(Controller):
             alpha1_dot = self._alpha1_rate(alpha1, h, state)
         ff = self._feedforward(terms, ref, alpha1, state, alpha1_dot)
         if xi is not None:
+            assert self.approximator is not None  # xi comes from it
             ff += residual
             rate = self.approximator.rate(state.theta, xi, z2)
 
@@ -408,6 +411,7 @@ class AFRBC(Controller):
     def _from_image(self, image: np.ndarray, M: np.ndarray | None) -> np.ndarray:
         """The w whose torque image is ``image`` (the inverse of :meth:`_torque_image`)."""
         if self.K2_matrix:
+            assert M is not None and self.p.K2_bandwidth is not None  # K2 = κM̂(q)
             return np.linalg.solve(self._eye_n + self.p.K2_bandwidth * M, image)
         return image / (1.0 + self.K2)
 

@@ -236,7 +236,8 @@ def _planar_bands(r: SimulationResult, axes_rows: np.ndarray, margin: float) -> 
         return None
     push = np.asarray(r.push_bands, dtype=float).reshape(-1, 2)
     center = np.asarray(r.base_point, dtype=float) @ axes_rows.T
-    rows = []
+    rows: list[dict[str, Any]] = []
+    reach = 0.0
     for i, (kind, name) in enumerate(zip(r.region_kinds, r.region_names)):
         if i >= len(bands) or not np.all(np.isfinite(bands[i])):
             continue
@@ -246,8 +247,9 @@ def _planar_bands(r: SimulationResult, axes_rows: np.ndarray, margin: float) -> 
         radius = float(r.region_radii[i]) if i < len(r.region_radii) else math.nan
         rows.append({"kind": kind, "name": name, "r_in": lo, "r_out": hi, "push_in": p_lo,
                      "push_out": p_hi, "b": radius})
+        reach = max(reach, hi)
     if not rows:
         return None
-    return {"center": center, "regions": rows, "reach": max(row["r_out"] for row in rows),
+    return {"center": center, "regions": rows, "reach": reach,
             "margin": margin}
 
