@@ -90,6 +90,14 @@ class RegionParams:
     pull_yields: bool = param(True, "bool", "inside a singular region the task pull loses its "
                               "part that would drive the arm further in, so the push leaves at "
                               "once (non-redundant arms; false: the paper's sum of both)")
+    pass_through: str = param("interior", "str", "regions whose push yields while the desired "
+                              "posture q_d is in them, so the arm follows the reference through "
+                              "the set on the damped resolved rate instead of being held out: "
+                              "interior (sets that bound no workspace, such as a wrist's), "
+                              "none", choices=("interior", "none"))
+    pass_band: float = param(0.5, "float", "pass_through: the push is off while ρ(q_d) < 1 and "
+                             "whole from ρ(q_d) = 1 + pass_band, smoothly between [-]",
+                             lo=0, lo_open=True)
     tuning: str = param("region", "str", "fuzzy tuning of beta/eta: off, tables (Tables I/II on "
                      "q_j and its rate), region (normalised distance and approach rate)",
                      choices=("off", "tables", "region"))

@@ -34,7 +34,8 @@ def test_scenarios_run_and_leave_their_regions(run, config, preset) -> None:
     setup, r = run(config, preset)
     m = r.metrics()
     assert not m["diverged"]
-    assert m["exit_singular_region_s"] is not None and m["exit_singular_region_s"] <= 0.5
+    first_exit = m["first_exit_singular_region_s"]  # the reference may return to a region
+    assert first_exit is not None and first_exit <= 0.5
     assert m["max_abs_torque_nm"] <= float(setup.torque_limit.max()) + 1e-9
     assert (abs(r.tau) <= setup.torque_limit + 1e-9).all()
     assert m["task_rmse_m"] <= 10e-3  # over the whole (short) run here
@@ -62,8 +63,22 @@ def test_inverse_jacobian_blows_up_where_afrbc_does_not(run, preset) -> None:
     _, afrbc = run("ur5", preset, "afrbc", duration=6.0)
     assert pinv.metrics()["max_abs_commanded_torque_nm"] > 1e3
     assert afrbc.metrics()["max_abs_commanded_torque_nm"] < 200
-    assert afrbc.metrics()["min_singularity_measure"] > 100 * pinv.metrics()[
-        "min_singularity_measure"]
+    if preset == "stretch":  # held out of the boundary's region
+        assert afrbc.metrics()["min_singularity_measure"] > 100 * pinv.metrics()[
+            "min_singularity_measure"]
+
+
+@pytest.mark.slow
+def test_ur5_wrist_is_passed_through_with_the_orientation_tracked(run) -> None:
+    # wrist_2 = 0 bounds no workspace: the push yields while q_d is in its region
+    # (regions.pass_through), and the damped resolved rate carries the wrist through.
+    setup, afrbc = run("ur5", "wrist", "afrbc", duration=10.0)
+    _, dls = run("ur5", "wrist", "dls", duration=10.0)
+    m, d = afrbc.metrics(), dls.metrics()
+    assert not m["diverged"] and m["max_torque_ratio"] <= 1.0
+    assert m["orientation_rmse_rad"] <= 0.05 and m["orientation_rmse_rad"] <= d[
+        "orientation_rmse_rad"]
+    assert m["task_rmse_m"] <= 5e-3
 
 
 @pytest.mark.slow
@@ -141,7 +156,8 @@ def test_default_scenarios_meet_the_issue_checks_over_10_s(run, config) -> None:
     m = r.metrics()
     assert r.in_region[0] == (config == "panda")  # UR5 stretch never enters a region
     assert not m["diverged"] and m["task_rmse_m"] <= 10e-3
-    assert m["exit_singular_region_s"] is not None and m["exit_singular_region_s"] <= 0.5
+    first_exit = m["first_exit_singular_region_s"]  # the reference may return to a region
+    assert first_exit is not None and first_exit <= 0.5
     assert (abs(r.tau_cmd) <= setup.robot.effort).all()
     setup, pinv = run(config, "default", "pinv", duration=10.0)
     assert (abs(pinv.tau_cmd) / setup.robot.effort).max() > 10

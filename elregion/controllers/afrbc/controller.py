@@ -230,7 +230,7 @@ class AFRBC(Controller):
         terms = model.update(q, dq, dynamics=self.use_nominal or self.K2_matrix,
                              jacobian_dot=False)
         J = terms.J
-        pushes = self.pushes(q, dq, h, state.coefficients, state.side)
+        pushes = self.pushes(q, dq, h, state.coefficients, state.side, ref.q_d)
 
         # Task-space pull (28) with the tuned k_p, k_x.
         dx = model.task_error(terms.p, terms.R, ref.p_d, ref.R_d)
@@ -369,7 +369,7 @@ class AFRBC(Controller):
         arm resting near it, chattered at 1 kHz.
         """
         grow = 1.0 + self.rp.push_margin
-        for rho, grad in zip(pushes.rho, pushes.side):
+        for rho, grad, weight in zip(pushes.rho, pushes.side, pushes.weight):
             if band:
                 depth = (1.0 - rho * grow) / 0.1  # 1 at ρ_b = 0.9, 0 at ρ_b = 1
             else:
@@ -382,7 +382,7 @@ class AFRBC(Controller):
             inward = -float(motion @ grad) / norm  # > 0: towards the set
             if inward > 0.0:
                 w = 1.0 if depth >= 1.0 else depth * depth * (3.0 - 2.0 * depth)
-                motion = motion + (w * inward / norm) * grad
+                motion = motion + (weight * w * inward / norm) * grad
         return motion
 
     def _feedforward(self, terms, ref: Reference, alpha1: np.ndarray, state: AFRBCState,

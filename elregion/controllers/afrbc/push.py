@@ -40,6 +40,8 @@ class PushResult(NamedTuple):
         coefficients: The β/η each region used (1 outside the region), shape (r,).
         filtered: The low-passed coefficients to keep (unchanged outside), shape (r,).
         side: The push direction of each region (zero row outside), shape (r, n).
+        weight: How much of each region's push acts, shape (r,): 1, or less for a region the
+            reference passes through (``regions.pass_through``), 0 while q_d is inside it.
     """
 
     push: np.ndarray
@@ -49,6 +51,7 @@ class PushResult(NamedTuple):
     coefficients: np.ndarray
     filtered: np.ndarray
     side: np.ndarray
+    weight: np.ndarray
 
 
 def make_tuner(region: Region, params: RegionParams) -> Tuner:
@@ -100,13 +103,22 @@ class RegionPushes:
         self.full_external = full_external
         self.tuning_filter = tuning_filter
         self._tuners = [make_tuner(r, params) for r in self.regions]
+        # Regions the reference may pass through: around sets that bound no workspace.
+        self.passable = [params.pass_through == "interior" and bool(r.sets)
+                         and all(s.boundary == "none" for s in r.sets) for r in self.regions]
+        self._any_passable = any(self.passable)
 
     def __len__(self) -> int:
         return len(self.regions)
 
     def __call__(self, q: np.ndarray, dq: np.ndarray, h: float, filtered: np.ndarray,
-                 side: np.ndarray) -> PushResult:
+                 side: np.ndarray, q_d: np.ndarray | None = None) -> PushResult:
         """The pushes at (q, q̇).
+
+        A passable region (``regions.pass_through``) whose push would hold the arm out of a set
+        the reference itself crosses yields to it: its push is scaled by a smoothstep of
+        ρ(q_d), 0 for ρ(q_d) ≤ 1 and 1 from 1 + ``pass_band``, so the arm follows q_d through
+        the set (on the damped resolved rate) and is pushed out again once q_d has left.
 
         Args:
             q: Joint positions [rad], shape (n,).
@@ -114,6 +126,7 @@ class RegionPushes:
             h: Time since the previous sample [s] (for the low-pass; ≤ 0 at the first).
             filtered: The coefficients' low-passed values so far, shape (r,) (NaN: none).
             side: Each region's push direction at the previous sample, shape (r, n).
+            q_d: The desired posture [rad], shape (n,) (None: no region yields).
         """
         p = self.params
         r = len(self.regions)
@@ -123,24 +136,41 @@ class RegionPushes:
         coefficients = np.ones(r)
         new_filtered = filtered.copy()
         new_side = np.zeros((r, self.n))
+        weight = np.ones(r)
         potential = 0.0
         for i, (region, tuner) in enumerate(zip(self.regions, self._tuners)):
             rho_i = region.rho(q)  # cheap; the gradient (a kinematic Hessian) only inside
             rho[i] = rho_i
             if rho_i >= 1.0:
                 continue
+            if self._any_passable and q_d is not None and self.passable[i]:
+                weight[i] = pass_weight(region.rho(q_d), p.pass_band)
+                if weight[i] == 0.0:
+                    continue
             geo = region.geometry(q, dq, side[i], p.side_band)
             raw = tuner(q, dq, geo.rho, geo.approach)
             coef = lowpass(float(filtered[i]), raw, h, self.tuning_filter)
             new_filtered[i] = coefficients[i] = coef
             new_side[i] = geo.grad
-            out = region.push(geo, coef, alpha_s=p.alpha_s, N=p.N, push_max=p.push_max)
+            out = region.push(geo, weight[i] * coef, alpha_s=p.alpha_s, N=p.N,
+                              push_max=weight[i] * p.push_max)
             if full is not None and region.kind == "external":
                 full += out.push
             else:
                 push += out.push
             potential += out.potential
-        return PushResult(push, full, potential, rho, coefficients, new_filtered, new_side)
+        return PushResult(push, full, potential, rho, coefficients, new_filtered, new_side,
+                          weight)
+
+
+def pass_weight(rho_d: float, band: float) -> float:
+    """How much of a passable region's push acts when q_d is at ρ_d: 0 inside, 1 beyond 1 + band."""
+    x = (rho_d - 1.0) / band
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    return x * x * (3.0 - 2.0 * x)
 
 
 def push_norm(result: PushResult) -> float:

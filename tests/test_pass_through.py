@@ -1,0 +1,61 @@
+"""Regions the reference passes through: the push of an interior set yields while q_d is in it."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from elregion.controllers.afrbc.push import RegionPushes, pass_weight
+from elregion.params import RegionParams
+from elregion.regions import JointRegion, make_regions
+
+
+def test_pass_weight_is_a_smooth_step_of_the_references_distance() -> None:
+    assert pass_weight(0.3, 0.5) == 0.0 and pass_weight(1.0, 0.5) == 0.0
+    assert pass_weight(1.5, 0.5) == 1.0 and pass_weight(4.0, 0.5) == 1.0
+    rho = np.linspace(1.0, 1.5, 101)
+    w = np.array([pass_weight(r, 0.5) for r in rho])
+    assert np.all(np.diff(w) >= 0) and w[50] == pytest.approx(0.5)
+    assert np.max(np.abs(np.diff(w))) < 0.02  # no jump
+
+
+@pytest.fixture(scope="module")
+def ur5_regions(ur5, report_of):
+    regions = make_regions(ur5, report_of(ur5), b_external=0.26, b_internal=0.26)
+    wrist = next(r for r in regions if isinstance(r, JointRegion)
+                 and ur5.joint_names[r.joint] == "wrist_2_joint" and abs(r.value) < 1e-6)
+    elbow = next(r for r in regions if isinstance(r, JointRegion)
+                 and ur5.joint_names[r.joint] == "elbow_joint" and abs(r.value) < 1e-6)
+    return ur5, wrist, elbow
+
+
+def test_only_sets_that_bound_no_workspace_are_passable(ur5_regions) -> None:
+    ur5, wrist, elbow = ur5_regions
+    pushes = RegionPushes([wrist, elbow], RegionParams(), ur5.n)
+    assert pushes.passable == [True, False]  # wrist_2 = 0 is interior; elbow = 0 the boundary
+    assert RegionPushes([wrist], RegionParams(pass_through="none"), ur5.n).passable == [False]
+
+
+def test_the_push_yields_while_the_reference_is_inside_and_returns_after(ur5_regions) -> None:
+    ur5, wrist, elbow = ur5_regions
+    j = wrist.joint
+    q = np.array([0.0, -1.2, 1.3, -1.5, 0.05, 0.0])  # inside the wrist region
+    pushes = RegionPushes([wrist], RegionParams(tuning="off"), ur5.n)
+    args = (q, np.zeros(ur5.n), 0.0, np.full(1, np.nan), np.zeros((1, ur5.n)))
+    alone = pushes(*args)
+    assert alone.push[j] != 0.0 and alone.weight[0] == 1.0
+    q_in, q_far, q_mid = q.copy(), q.copy(), q.copy()
+    q_in[j], q_far[j], q_mid[j] = -0.02, 0.6, 1.25 * wrist.radius
+    inside = pushes(*args, q_d=q_in)
+    assert not inside.push.any() and inside.weight[0] == 0.0 and not inside.side.any()
+    far = pushes(*args, q_d=q_far)
+    np.testing.assert_array_equal(far.push, alone.push)
+    mid = pushes(*args, q_d=q_mid)  # ρ(q_d) = 1.25: half of it
+    assert mid.weight[0] == pytest.approx(0.5)
+    np.testing.assert_allclose(mid.push, 0.5 * alone.push, rtol=1e-12)
+    # The boundary set never yields: the reference asking for it is what the push is for.
+    q_elbow = q.copy()
+    q_elbow[2] = 0.05
+    blocked = RegionPushes([elbow], RegionParams(tuning="off"), ur5.n)
+    args = (q_elbow, np.zeros(ur5.n), 0.0, np.full(1, np.nan), np.zeros((1, ur5.n)))
+    np.testing.assert_array_equal(blocked(*args, q_d=q_elbow).push, blocked(*args).push)
