@@ -157,6 +157,12 @@ class AFRBCParams:
                  lo=0, nullable=True)
     K2_bandwidth: float = param(40.0, "float", "κ of K2(q) = κ M̂(q) when K2 is null [1/s]", lo=0,
                              lo_open=True)
+    potential_weight: float | None = param(None, "float", "weight w of the potentials in V and "
+                                           "of −wA1 in the torque [N·m·s/rad] (null: "
+                                           "min(1, min_j M̂_jj(q_home) / 5 ms), so that the "
+                                           "push and pull drive no joint faster than the "
+                                           "sampling allows)", lo=0, lo_open=True,
+                                           nullable=True)
     Lambda: Any = param(None, "vector", "robust gain Λ = diag(w_M) of (42) [N·m] (null: 0 with "
                      "the inertia-weighted K2, else half of K2 times the boundary layer)", lo=0,
                      nullable=True)
@@ -208,9 +214,10 @@ class AFRBCParams:
     position_bandwidth: float = param(15.0, "float", "measurement filter: rate ω_q at which q̂ "
                                       "is pulled to the measured q [1/s] (inf: the measured q "
                                       "as is)", lo=0, lo_open=True, inf=True)
-    torque_budget: bool = param(True, "bool", "scale the push and pull (A1) so that, on top of "
-                                "what holding the arm costs (Ĝ + Θ̂ᵀξ), a start at rest "
-                                "commands at most the torque limits less the reserve")
+    torque_budget: bool = param(True, "bool", "scale the push and pull (A1) so that the "
+                                "command, τ = c0 − (I + K2)A1 with c0 the damping and the "
+                                "feedforward (Ĝ + Θ̂ᵀξ …), stays within the torque limits less "
+                                "the reserve")
     torque_reserve: float = param(0.2, "float", "share of each torque limit kept out of the "
                                   "push and pull's budget, for damping and disturbances [-]",
                                   lo=0, hi=0.9)

@@ -303,3 +303,20 @@ def test_plot_of_a_foreign_npz_writes_nothing(tmp_path) -> None:
 
 def test_bench_refuses_an_endless_run() -> None:
     assert_bad_input(run("bench", "--duration", "inf"), "finite")
+
+
+def test_a_run_that_does_not_track_says_so_and_exits_4(tmp_path, capsys) -> None:
+    # 0.5 N·m cannot hold the exoskeleton up: the torque sits at its limit, the arm sags.
+    out = tmp_path / "run.json"
+    code = main(["simulate", "--controller", "dls", "--duration", "1", "--quiet",
+                 "--set", "plant.torque_limit=0.5", "--json", str(out)])
+    assert code == 4
+    report = json.loads(out.read_text())
+    assert report["status"] == "failed_to_track"
+    assert "torque at its limit" in report["status_reason"]
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did not track" in err[0]
+    assert main(["compare", "--controllers", "dls", "--duration", "1", "--quiet",
+                 "--set", "plant.torque_limit=0.5", "--json", "-"]) == 0
+    rows = json.loads(capsys.readouterr().out)["results"]
+    assert rows[0]["status"] == "failed_to_track"

@@ -218,3 +218,19 @@ def test_default_centre_keeps_a_held_offset_and_a_fast_joint_clear(build) -> Non
         setup = build(Scenario(robot="ur5", duration=1.0, trajectory=params))
         q_d = setup.trajectory(np.linspace(0.0, 100.0, 4000))[0]
         assert min(r.rho(q) for r in setup.regions for q in q_d) >= 1.0
+
+
+def test_a_finger_sized_arm_gets_a_potential_weight_at_its_scale(build, write_urdf) -> None:
+    # The push and pull enter the torque as −wA1, a velocity gain acting with time constant
+    # M_jj/w: w = 1 on a 1e-5 kg·m² joint is far faster than the 1 kHz loop.
+    path = write_urdf(planar_urdf([0.05, 0.04], masses=[0.02, 0.01], name="finger2r"))
+    scaled = build(Scenario(urdf=str(path), duration=2.0))
+    inertia = np.diag(scaled.robot.mass_matrix(scaled.robot.q_home))
+    assert scaled.controller.w_A == pytest.approx(inertia.min() / 0.005)
+    assert scaled.controller.w_A < 0.1
+    assert build(scenario(duration=0.1)).controller.w_A == 1.0  # the exoskeleton: the paper's
+    unit = build(apply_overrides(Scenario(urdf=str(path), duration=2.0),
+                                 {"afrbc.potential_weight": 1.0}))
+    rmse_scaled = simulate(scaled).metrics()["task_rmse_m"]
+    rmse_unit = simulate(unit).metrics()["task_rmse_m"]
+    assert rmse_scaled < 1e-3 and rmse_unit > 10 * rmse_scaled

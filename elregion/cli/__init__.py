@@ -1,7 +1,8 @@
 """The ``elregion`` command line.
 
 Exit codes: 0 success; 2 bad input (one line on stderr, no output file written); 3 the run
-diverged (its results up to the divergence are written); 130 interrupted (Ctrl-C: no output
+diverged (its results up to the divergence are written); 4 ``simulate``: the run did not
+track (status ``failed_to_track``; its results are written); 130 interrupted (Ctrl-C: no output
 file written, no helper process left); 1 an internal error (a bug: rerun with
 ``ELREGION_DEBUG=1`` for the traceback). A closed pipe (``elregion simulate --json - | head``)
 ends quietly with 0, as other Unix tools do. Warnings of numerical libraries are not printed:
@@ -44,8 +45,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = Parser(prog="elregion", description="Singularity-aware task-space control of robot "
                     "arms: the adaptive fuzzy-region-based controller (AFRBC) on Pinocchio.",
-                    epilog="exit codes: 0 done, 2 bad input, 3 the run diverged, 130 "
-                           "interrupted. Every command: elregion COMMAND --help.")
+                    epilog="exit codes: 0 done, 2 bad input, 3 the run diverged, 4 the run "
+                           "did not track (simulate), 130 interrupted. Every command: "
+                           "elregion COMMAND --help.")
     parser.add_argument("--version", action="version", version=f"elregion {__version__}")
     sub = parser.add_subparsers(dest="command", parser_class=Parser, metavar="COMMAND")
     sub.required = True

@@ -1,8 +1,14 @@
 """``elregion simulate`` and ``elregion compare``: runs, their reports and their files.
 
 Outputs follow one rule: the files a command writes appear together when it ends — with exit
-code 0, or 3 for a run that diverged (its results up to the divergence are kept) — and a
-command that fails or is interrupted leaves none of them (:class:`elregion.io.OutputSet`).
+code 0, 3 for a run that diverged (its results up to the divergence are kept) or 4 for a run
+that did not track (its results are kept: they show how) — and a command that fails or is
+interrupted leaves none of them (:class:`elregion.io.OutputSet`).
+
+Every run gets a ``status`` (:func:`tracking_status`): ``ok``, ``failed_to_track`` (position
+RMSE over the metrics' window above 20 mm, a pose task's orientation RMSE above 0.2 rad, or the
+torque pinned at its limits in more than 5 % of the window's samples; the rules of
+:mod:`elregion.zoo.status`) or ``diverged``.
 Standard output (``--json -``, the tables) is written last, after the files are in place.
 """
 
@@ -14,10 +20,25 @@ import sys
 import textwrap
 from typing import Any
 
-from elregion.cli.common import EXIT_DIVERGED, Interrupts, scenario_from_args, status
+from elregion.cli.common import (
+    EXIT_DIVERGED,
+    EXIT_FAILED_TO_TRACK,
+    Interrupts,
+    scenario_from_args,
+    status,
+)
 
 __all__ = ["cmd_compare", "cmd_simulate", "compare_table", "controller_report", "metrics_text",
-           "params_text"]
+           "params_text", "tracking_status"]
+
+
+def tracking_status(setup: Any, result: Any, metrics: dict) -> tuple[str, str]:
+    """``(status, reason)`` of a run: ``ok``, ``failed_to_track`` or ``diverged`` (module doc)."""
+    from elregion.zoo.status import run_status
+
+    return run_status("diverged" if result.diverged else "ok", metrics, setup.torque_limit,
+                      pose=setup.robot.task.kind == "pose",
+                      saturation_fraction=metrics.get("saturation_fraction"))
 
 
 def _check_extras(args: argparse.Namespace) -> None:
@@ -75,6 +96,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "seed": scenario.seed,
         "metrics": result.metrics(),
     }
+    report["status"], reason = tracking_status(setup, result, report["metrics"])
+    if reason:
+        report["status_reason"] = reason
     with OutputSet() as outputs:
         if args.json and args.json != "-":
             write_json(outputs.file(args.json, "--json"), report)
@@ -102,6 +126,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         print(f"elregion simulate: the run diverged at t = {result.diverged_at:.4g} s; results "
               "up to that point were written", file=sys.stderr)
         return EXIT_DIVERGED
+    if report["status"] == "failed_to_track":
+        print(f"elregion simulate: the run did not track ({reason}); results were written",
+              file=sys.stderr)
+        return EXIT_FAILED_TO_TRACK
     return 0
 
 
@@ -132,6 +160,7 @@ def metrics_text(report: dict) -> str:
         f"  Θ̂ settled at             {fmt(m['theta_settling_s'], 1, ' s')}",
         f"  min singularity measure  {fmt(m['min_singularity_measure'])}",
         f"  diverged                 {'yes' if m['diverged'] else 'no'}",
+        f"  status                   {report.get('status', 'n/a')}",
     ]
     return "\n".join(lines)
 
@@ -157,7 +186,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
     for name in names:
         sc = dataclasses.replace(scenario, controller=name)
         setup, result = run_one(sc, preset, args.quiet, f"compare {name}", cache=cache)
-        row = {"controller": name, "metrics": result.metrics()}
+        row: dict[str, Any] = {"controller": name, "metrics": result.metrics()}
+        row["status"], reason = tracking_status(setup, result, row["metrics"])
+        if reason:
+            row["status_reason"] = reason
         params = controller_report(setup.controller)
         if params is not None:
             row["params"] = params
@@ -237,12 +269,14 @@ def compare_table(scenario: Any, preset: str, results: list[dict]) -> str:
             ("τ rate N·m/s", ("torque_rate_nm_s", 1)),
             ("in region s", ("time_in_singular_region_s", 1)),
             ("exit s", ("exit_singular_region_s", 1)), ("entries", ("region_entries", 1)),
-            ("diverged", ("diverged", None))]
+            ("status", None)]
     rows = [[c for c, _ in cols]]
     for r in results:
         row = [r["controller"]]
-        for _, spec in cols[1:]:
-            assert spec is not None  # only the first column has none
+        if "status" not in r:  # a row of another tool: diverged or not
+            r = {**r, "status": "diverged" if r["metrics"].get("diverged") else "-"}
+        for _, spec in cols[1:-1]:
+            assert spec is not None  # only the first and last columns have none
             key, scale = spec
             v = r["metrics"].get(key)
             if isinstance(v, bool):
@@ -251,6 +285,7 @@ def compare_table(scenario: Any, preset: str, results: list[dict]) -> str:
                 row.append("-")
             else:
                 row.append(f"{v * scale:.4g}")
+        row.append(r["status"])
         rows.append(row)
     widths = [max(len(row[i]) for row in rows) for i in range(len(cols))]
     out = [f"{scenario.robot or scenario.urdf} · preset {preset} · {scenario.duration:g} s · "

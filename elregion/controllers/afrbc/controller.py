@@ -60,6 +60,7 @@ from elregion.trajectories import Reference
 
 __all__ = ["AFRBC", "TRACKING_RADIUS"]
 
+POTENTIAL_TIME = 0.005  # [s] the shortest time constant M_jj/w of the −wA1 term (w ≤ 1)
 TRACKING_RADIUS = 1.6  # default tracking-region radius / the robot's reach (exo: 1 m / 0.61 m)
 
 
@@ -111,6 +112,13 @@ class AFRBC(Controller):
         # K2 null: the inertia-weighted gain K2(q) = κ M̂(q), a velocity loop of bandwidth κ in
         # every direction. A diagonal K2 that suits the heavy joints makes the light, coupled
         # directions (a stretched Panda's) far faster than 1 kHz sampling allows.
+        # The push and pull enter the torque as −wA1: a gain of w [N·m·s/rad] on a velocity,
+        # which on joint j acts with the time constant M_jj/w. The paper's w = 1 is right for
+        # arms of 0.1 kg·m² and more, but on a finger of 1e-4 kg·m² it is 0.1 ms, ten times
+        # faster than the 1 kHz loop, and the finger is thrown about (Allegro: 57 mm RMSE).
+        # w scales the potentials in V as well, so the proof's V̇ keeps its form.
+        self.w_A = min(1.0, float(M_home.min()) / POTENTIAL_TIME) if \
+            params.potential_weight is None else float(params.potential_weight)
         self.K2_matrix = params.K2 is None
         self.K2 = params.K2_bandwidth * M_home if self.K2_matrix else per_joint(
             params.K2, n, "afrbc.K2")
@@ -290,7 +298,7 @@ class AFRBC(Controller):
             v0 = None
         budget_scale = 1.0
         if self.budget is not None:
-            # τ = c0 − (I + K2)A1 with c0 = −K2(q̇ − v0) + f̂ (up to the small ĈA1 and the
+            # τ = c0 − (wI + K2)A1 with c0 = −K2(q̇ − v0) + f̂ (up to the small ĈA1 and the
             # correction of (33)): fit A1 so that τ stays within the limits less the reserve.
             v_ref = ref.dq_d if v0 is None else v0
             c0 = residual + self._feedforward(terms, ref, v_ref, state) - self._damping(
@@ -326,7 +334,7 @@ class AFRBC(Controller):
             robust = self.Lambda * np.minimum(np.maximum(z2 * (1.0 / p.boundary_layer), -1.0), 1.0)
         else:
             robust = self.Lambda * np.sign(z2)
-        tau_raw = -A1 - self._damping(terms, z2) + ff - robust
+        tau_raw = -self.w_A * A1 - self._damping(terms, z2) + ff - robust
         guard = 1.0
         if self.guard:
             tau_raw, guard = self._within_limits(tau_raw, residual if terms.G is None
@@ -403,31 +411,31 @@ class AFRBC(Controller):
         return self.K2 * z2
 
     def _torque_image(self, velocity: np.ndarray, M: np.ndarray | None) -> np.ndarray:
-        """(I + K2) w [N·m]: what a part w of A1 commands at rest (τ = −A1 − K2 z2, z2 = A1)."""
+        """(wI + K2) u [N·m]: what a part u of A1 commands at rest (τ = −wA1 − K2 z2, z2 = A1)."""
         if self.K2_matrix:
-            return velocity + self.p.K2_bandwidth * (M @ velocity)
-        return velocity + self.K2 * velocity
+            return self.w_A * velocity + self.p.K2_bandwidth * (M @ velocity)
+        return self.w_A * velocity + self.K2 * velocity
 
     def _from_image(self, image: np.ndarray, M: np.ndarray | None) -> np.ndarray:
         """The w whose torque image is ``image`` (the inverse of :meth:`_torque_image`)."""
         if self.K2_matrix:
             assert M is not None and self.p.K2_bandwidth is not None  # K2 = κM̂(q)
-            return np.linalg.solve(self._eye_n + self.p.K2_bandwidth * M, image)
-        return image / (1.0 + self.K2)
+            return np.linalg.solve(self.w_A * self._eye_n + self.p.K2_bandwidth * M, image)
+        return image / (self.w_A + self.K2)
 
     def _fit_budget(self, push: np.ndarray, pull: np.ndarray, c0: np.ndarray,
                     M: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, float]:
-        """The push, then the pull, fitted so that τ = c0 − (I + K2)A1 stays in the budget.
+        """The push, then the pull, fitted so that τ = c0 − (wI + K2)A1 stays in the budget.
 
         c0 is what the torque is without A1 (feedforward, damping of the velocity error); at
-        rest, on a start inside a region, all of (I + K2)A1 appears in the torque. The push
+        rest, on a start inside a region, all of (wI + K2)A1 appears in the torque. The push
         keeps the arm out of a region and comes first: scaled as a whole (its direction is the
         way out). The pull gets what remains on each joint, clipped joint by joint, so that a
         joint the push fills does not stop the pull on the others, and the result changes
         continuously. Returns the push, the pull and the share of the pull's torque image that
         was kept (1: untouched).
         """
-        lo = np.minimum(c0 - self.budget, 0.0)  # (I + K2)A1 must lie in [lo, hi]
+        lo = np.minimum(c0 - self.budget, 0.0)  # (wI + K2)A1 must lie in [lo, hi]
         hi = np.maximum(c0 + self.budget, 0.0)
         image = self._torque_image(push, M)
         with np.errstate(divide="ignore", invalid="ignore"):
