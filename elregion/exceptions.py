@@ -163,6 +163,23 @@ class MimicJointError(RobotLoadError):
     """
 
 
+class FrameDoesNotMove(RobotLoadError):
+    """The task frame does not move with one of the controlled joints, at any configuration.
+
+    Its column of the task Jacobian is zero everywhere, so every configuration is singular
+    (a tool frame placed on the last joint's axis: a pendulum's ``link2`` at its elbow).
+
+    Attributes:
+        frame: The task frame.
+        joint: The joint that does not move it.
+    """
+
+    def __init__(self, message: str, *, frame: str, joint: str) -> None:
+        super().__init__(message)
+        self.frame = frame
+        self.joint = joint
+
+
 class MasslessLink(RobotLoadError):
     """A moving link carries no mass or inertia, so the joint-space inertia matrix is singular.
 
@@ -177,4 +194,4 @@ class MasslessLink(RobotLoadError):
         super().__init__(message)
 
 
-__all__ += ["MasslessLink", "MimicJointError", "URDFTooLarge"]
+__all__ += ["FrameDoesNotMove", "MasslessLink", "MimicJointError", "URDFTooLarge"]

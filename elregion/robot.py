@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from elregion import urdf
 from elregion.exceptions import (
+    FrameDoesNotMove,
     FrameNotFound,
     InvalidParameter,
     MasslessLink,
@@ -132,7 +133,8 @@ class Robot:
         controlled.
 
         Raises:
-            FrameNotFound, InvalidParameter, NoActuatedJoints, MimicJointError, MasslessLink.
+            FrameNotFound, InvalidParameter, NoActuatedJoints, MimicJointError, MasslessLink,
+            FrameDoesNotMove.
         """
         self.name = name
         self.urdf_path = urdf_path
@@ -211,6 +213,39 @@ class Robot:
             self._fast_rows if self._fast_rows is not None else slice(0, 0)
         ][:, None]
         self._visual_model: pin.GeometryModel | None = None
+        self._check_frame_moves()
+
+    def _check_frame_moves(self) -> None:
+        """Refuse a task the joints cannot span anywhere: J rank-deficient at every sample.
+
+        A tool frame placed on the last joint's axis (a pendulum's ``link2`` at its elbow)
+        gives that joint a zero column of the task Jacobian, and with as many joints as task
+        directions every configuration is singular. (A zero column alone is fine when the
+        other joints span the task: a UR5's wrist_3 does not move tool0's position.)
+
+        Raises:
+            FrameDoesNotMove: Naming the frame and a joint that does not move it.
+        """
+        rng = np.random.default_rng(2025)
+        largest = np.zeros(self.n)
+        for q in rng.uniform(self.sample_lower, self.sample_upper,
+                             size=(_INERTIA_SAMPLES, self.n)):
+            J = self.jacobian(q)
+            sigma = np.linalg.svd(J, compute_uv=False)
+            if sigma[-1] > 1e-9 * max(float(sigma[0]), 1e-300):
+                return  # full rank here
+            largest = np.maximum(largest, np.linalg.norm(J, axis=0))
+        still = np.flatnonzero(largest <= 1e-9 * max(float(largest.max()), 1e-300))
+        if not len(still):
+            return  # singular at the samples, but every joint moves the frame: leave it to
+            # the singular-set search
+        joint = self.joint_names[int(still[0])]
+        raise FrameDoesNotMove(
+            f"task frame {self.frame!r} does not move with joint {joint!r} and the other joints "
+            f"cannot span the task (J is rank-deficient at {_INERTIA_SAMPLES} random "
+            "configurations: every configuration would be singular); choose a frame beyond "
+            f"that joint (--frame), a smaller task (--task position), or lock {joint!r}",
+            frame=self.frame, joint=joint)
 
     def _check_inertia(self) -> None:
         """Refuse a model whose inertia matrix M is singular at every sample configuration.
@@ -271,7 +306,8 @@ class Robot:
 
         Raises:
             URDFNotFound, URDFTooLarge, MalformedURDF, FloatingBaseError, NoActuatedJoints,
-            FrameNotFound, MimicJointError, MasslessLink, InvalidParameter.
+            FrameNotFound, MimicJointError, MasslessLink, FrameDoesNotMove,
+            InvalidParameter.
         """
         doc = urdf.read_urdf(path, validate=validate)
         return cls._from_document(doc, *urdf.build_document_model(doc), frame=frame, task=task,

@@ -17,7 +17,7 @@ import pytest
 
 import elregion
 from elregion import Robot, urdf
-from elregion.exceptions import MasslessLink, MimicJointError, URDFTooLarge
+from elregion.exceptions import FrameDoesNotMove, MasslessLink, MimicJointError, URDFTooLarge
 from tests.conftest import EXO_URDF, planar_urdf
 
 ROOT = EXO_URDF.parents[2]
@@ -49,6 +49,13 @@ def mimic_arm(target: str = "j2", multiplier: float = 0.5, offset: float = 0.1) 
     assert marker in text
     return text.replace(marker, marker + f'<mimic joint="{target}" multiplier="{multiplier}" '
                         f'offset="{offset}"/>', 1)
+
+
+def with_tip_on_l2(text: str) -> str:
+    """``text`` with a frame ``l2_tip`` at the end of link l2 (0.2 m out): moved by j1 and j2."""
+    return text.replace("</robot>", '<joint name="l2_tip_joint" type="fixed"><parent link="l2"/>'
+                        '<child link="l2_tip"/><origin xyz="0.2 0 0"/></joint>'
+                        '<link name="l2_tip"/></robot>')
 
 
 # ----------------------------------------------------------------------------- bad URDFs
@@ -513,14 +520,14 @@ def test_a_mimic_joint_off_the_chain_is_held(write_urdf) -> None:
                                '<parent link="l2"/><child link="finger"/><limit lower="0" '
                                'upper="0.04" effort="5" velocity="1"/><mimic joint="j1"/>'
                                "</joint></robot>")
-    robot = Robot.from_urdf(write_urdf(text), frame="l2")
+    robot = Robot.from_urdf(write_urdf(with_tip_on_l2(text)), frame="l2_tip")
     assert robot.joint_names == ["j1", "j2"]
 
 
 def test_a_mimic_of_a_missing_joint_is_held_or_refused(write_urdf) -> None:
     # alex_psyonic_hands' fingers mimic "index_q1", a joint the file does not have.
     text = mimic_arm(target="index_q1")
-    held = Robot.from_urdf(write_urdf(text), frame="l2")
+    held = Robot.from_urdf(write_urdf(with_tip_on_l2(text)), frame="l2_tip")
     assert held.joint_names == ["j1", "j2"]
     with pytest.raises(MimicJointError, match="'j3' .* mimics 'index_q1', which is not"):
         Robot.from_urdf(write_urdf(text))
@@ -626,3 +633,13 @@ def test_loading_in_threads_leaves_stderr_alone() -> None:
                           timeout=300, cwd=EXO_URDF.parents[2])
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "True"
+
+
+def test_a_task_frame_on_the_last_joints_axis_is_refused(write_urdf) -> None:
+    # l2's frame sits at j2's origin, on its axis: j2 never moves it (a pendulum's link2).
+    path = write_urdf(planar_urdf([0.3, 0.2]))
+    with pytest.raises(FrameDoesNotMove) as info:
+        Robot.from_urdf(path, frame="l2")
+    assert info.value.frame == "l2" and info.value.joint == "j2"
+    assert "--frame" in str(info.value)
+    assert Robot.from_urdf(path, frame="tool").n == 2  # the tip moves with both
