@@ -263,9 +263,14 @@ def check_within_limits(robot: Robot, trajectory: JointTrajectory) -> None:
             "(or no trajectory.center, for one fitted inside them)")
 
 
+GRAVITY_SHARE = 0.8
+"""The default trajectory's swing holds the arm with at most this share of each effort limit."""
+
+
 def nonsingular_center(robot: Robot, regions: list[Region], clearance: float = 1.5,
                        swing: JointTrajectory | None = None,
-                       task_regions: list[TaskSpaceRegion] | None = None) -> np.ndarray:
+                       task_regions: list[TaskSpaceRegion] | None = None,
+                       gravity_share: float | None = GRAVITY_SHARE) -> np.ndarray:
     """A configuration near ``robot.q_home`` at least ``clearance`` region radii from every set.
 
     The default trajectory of a robot given by its URDF alone swings around it, so that the
@@ -273,7 +278,10 @@ def nonsingular_center(robot: Robot, regions: list[Region], clearance: float = 1
     With ``swing``, the trajectory to be moved there, the whole swing (its offsets from its
     centre, sampled over the slowest joint's period) must keep the clearance, not only the
     centre; and its tool must keep out of every internal task region (distance / a_r counts as
-    ρ there).
+    ρ there). With ``gravity_share``, a centre whose swing needs more than that share of some
+    joint's effort limit just to hold the arm against gravity is not taken while one that needs
+    less is found (Baxter's stretched zero posture needs 56 N·m of a 50 N·m drive: its real arm
+    carries springs its URDF does not model).
     """
     q_home = robot.q_home
     lo = np.minimum(robot.sample_lower + 0.1, q_home)
@@ -291,9 +299,19 @@ def nonsingular_center(robot: Robot, regions: list[Region], clearance: float = 1
     S = robot.task.position_axes
     shapes = list(task_regions or [])
 
+    limit = np.where(np.isfinite(robot.effort) & (robot.effort > 0), robot.effort, np.inf)
+    share = np.inf if gravity_share is None else float(gravity_share)
+    weigh = gravity_share is not None and bool(np.any(np.isfinite(limit)))
+
     def clear(q: np.ndarray, floor: float = -np.inf) -> float:
-        """The swing's smallest clearance; once it is at or below ``floor``, that is enough."""
+        """The swing's smallest clearance; once it is at or below ``floor``, that is enough.
+
+        A swing that cannot be held within ``gravity_share`` of the limits scores −inf.
+        """
         worst = np.inf
+        if weigh and any(float(np.max(np.abs(robot.gravity(p)) / limit)) > share
+                         for p in q + offsets):
+            return -np.inf
         for p in q + offsets:
             worst = min(worst, min((r.rho(p) for r in regions), default=np.inf))
             if shapes:
@@ -318,5 +336,7 @@ def nonsingular_center(robot: Robot, regions: list[Region], clearance: float = 1
         k = int(np.argmax(scores))
         if scores[k] > best_clear:
             best, best_clear = candidates[k], scores[k]
+    if weigh and best_clear == -np.inf:  # nowhere near home can it be held: as before
+        return nonsingular_center(robot, regions, clearance, swing, task_regions, None)
     return best
 

@@ -106,3 +106,17 @@ def test_check_inputs_gives_the_checked_values(exo) -> None:
     np.testing.assert_array_equal(inputs.torque_limit, [30.0, 30.0])
     np.testing.assert_array_equal(inputs.dq0, [0.0, 0.0])
     assert load_robot(Scenario()).name == "exo2dof"
+
+
+def test_the_default_swing_is_one_the_drives_can_hold(write_urdf) -> None:
+    # A vertical 2R arm whose stretched zero posture needs 98 N·m of its 50 N·m drives.
+    from tests.conftest import planar_urdf
+
+    path = write_urdf(planar_urdf([0.5, 0.5], masses=[10.0, 10.0], axis="0 1 0"))
+    setup = build(Scenario(urdf=str(path), duration=1.0))
+    robot = setup.robot
+    assert np.max(np.abs(robot.gravity(robot.q_home)) / robot.effort) > 1.5
+    t = np.linspace(0.0, 10.0, 60)
+    share = max(float(np.max(np.abs(robot.gravity(q)) / robot.effort))
+                for q in setup.trajectory(t)[0])
+    assert share <= assembly.GRAVITY_SHARE + 1e-9
