@@ -23,12 +23,11 @@ import pinocchio as pin
 
 from elregion import urdf
 from elregion.exceptions import (
-    FrameDoesNotMove,
     FrameNotFound,
     InvalidParameter,
-    MasslessLink,
     NoActuatedJoints,
 )
+from elregion.model_checks import check_frame_moves, check_inertia
 from elregion.resources import bundled_robots
 from elregion.robot_names import known_robot_names
 from elregion.task_space import (
@@ -42,10 +41,6 @@ from elregion.task_space import (
 __all__ = ["Robot", "TaskSpace", "Terms", "known_robot_names"]
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-# Configurations at which M must be positive definite, and how close to singular it may be:
-# a link of 1e-6 kg at 0.1 m gives 1e-8 of a 1 kg·m² arm, a massless one 0 up to rounding.
-_INERTIA_SAMPLES = 4
-_INERTIA_RTOL = 1e-12
 
 
 class Terms(NamedTuple):
@@ -202,7 +197,7 @@ class Robot:
             )
         )
         self._tril = np.tril_indices(self.n, -1)
-        self._check_inertia()
+        check_inertia(self)
         self.task = self._make_task(task, length)
         self._scaled_selection = self.task.selection @ np.diag(
             [1.0, 1.0, 1.0, self.task.length, self.task.length, self.task.length]
@@ -213,67 +208,7 @@ class Robot:
             self._fast_rows if self._fast_rows is not None else slice(0, 0)
         ][:, None]
         self._visual_model: pin.GeometryModel | None = None
-        self._check_frame_moves()
-
-    def _check_frame_moves(self) -> None:
-        """Refuse a task the joints cannot span anywhere: J rank-deficient at every sample.
-
-        A tool frame placed on the last joint's axis (a pendulum's ``link2`` at its elbow)
-        gives that joint a zero column of the task Jacobian, and with as many joints as task
-        directions every configuration is singular. (A zero column alone is fine when the
-        other joints span the task: a UR5's wrist_3 does not move tool0's position.)
-
-        Raises:
-            FrameDoesNotMove: Naming the frame and a joint that does not move it.
-        """
-        rng = np.random.default_rng(2025)
-        largest = np.zeros(self.n)
-        for q in rng.uniform(self.sample_lower, self.sample_upper,
-                             size=(_INERTIA_SAMPLES, self.n)):
-            J = self.jacobian(q)
-            sigma = np.linalg.svd(J, compute_uv=False)
-            if sigma[-1] > 1e-9 * max(float(sigma[0]), 1e-300):
-                return  # full rank here
-            largest = np.maximum(largest, np.linalg.norm(J, axis=0))
-        still = np.flatnonzero(largest <= 1e-9 * max(float(largest.max()), 1e-300))
-        if not len(still):
-            return  # singular at the samples, but every joint moves the frame: leave it to
-            # the singular-set search
-        joint = self.joint_names[int(still[0])]
-        raise FrameDoesNotMove(
-            f"task frame {self.frame!r} does not move with joint {joint!r} and the other joints "
-            f"cannot span the task (J is rank-deficient at {_INERTIA_SAMPLES} random "
-            "configurations: every configuration would be singular); choose a frame beyond "
-            f"that joint (--frame), a smaller task (--task position), or lock {joint!r}",
-            frame=self.frame, joint=joint)
-
-    def _check_inertia(self) -> None:
-        """Refuse a model whose inertia matrix M is singular at every sample configuration.
-
-        A moving link that carries no mass or inertia (and nothing beyond it that has) gives
-        its joint a zero row of M: the forward dynamics divide by zero.
-
-        Raises:
-            MasslessLink: Naming the joint and the link it moves.
-        """
-        rng = np.random.default_rng(2024)
-        lowest, vector = np.inf, np.zeros(self.n)
-        for q in rng.uniform(self.sample_lower, self.sample_upper,
-                             size=(_INERTIA_SAMPLES, self.n)):
-            values, vectors = np.linalg.eigh(self.mass_matrix(q))
-            if values[0] > _INERTIA_RTOL * max(values[-1], np.finfo(float).tiny):
-                return  # positive definite here: not structurally singular
-            lowest, vector = min(lowest, values[0]), vectors[:, 0]
-        k = int(np.argmax(np.abs(vector)))
-        joint = self.joint_names[k]
-        link = next(f.name for f in self.model.frames
-                    if f.type == pin.FrameType.BODY and f.parentJoint == k + 1)
-        raise MasslessLink(
-            f"link {link!r} and the links it carries have no mass or inertia that joint "
-            f"{joint!r} moves: the inertia matrix M is singular (smallest eigenvalue "
-            f"{lowest:.1e} at {_INERTIA_SAMPLES} random configurations); give {link!r} an "
-            f"<inertial> with a mass > 0 (even 1e-6 kg), or lock {joint!r}",
-            link=link, joint=joint)
+        check_frame_moves(self)
 
     # ------------------------------------------------------------------ construction
     @classmethod
