@@ -2,9 +2,10 @@
 
 :func:`build` checks every input right after the robot loads — q0, dq0, the trajectory, every
 per-joint vector of every section, torque limits — before the singular sets are searched (the
-slow part), so bad input is refused at once. Discovery results are shared through an explicit
-:class:`DiscoveryCache` that the caller owns (``compare`` builds one per command and passes it to
-each run); without one, every build searches afresh.
+slow part), so bad input is refused at once. Discovery results are shared in a process through
+an explicit :class:`DiscoveryCache` that the caller owns (``compare`` builds one per command and
+passes it to each run), and between processes through the disk cache of
+:mod:`elregion.discovery_cache` (off with ``ELREGION_CACHE=off``).
 """
 
 from __future__ import annotations
@@ -102,10 +103,23 @@ class DiscoveryCache:
         return self._reports[key]
 
 
-def discover(robot: Robot, scenario: Scenario) -> SingularityReport:
-    """The singular sets of ``robot`` with the scenario's discovery settings (no cache)."""
+def discover(robot: Robot, scenario: Scenario, *, disk: bool = True) -> SingularityReport:
+    """The singular sets of ``robot`` with the scenario's discovery settings.
+
+    Read from the disk cache of :mod:`elregion.discovery_cache` when an earlier run searched the
+    same kinematics with the same settings (``disk=False``, or ``ELREGION_CACHE=off``: search).
+    """
     sp = scenario.singularities
-    return find_singular_sets(robot, measure=sp.measure, samples=sp.samples, seed=sp.seed)
+    if not disk:
+        return find_singular_sets(robot, measure=sp.measure, samples=sp.samples, seed=sp.seed)
+    from elregion import discovery_cache
+
+    key = discovery_cache.report_key(robot, sp.measure, sp.samples, sp.seed)
+    report = discovery_cache.load_report(key)
+    if report is None:
+        report = find_singular_sets(robot, measure=sp.measure, samples=sp.samples, seed=sp.seed)
+        discovery_cache.store_report(key, report)
+    return report
 
 
 def load_robot(scenario: Scenario) -> Robot:

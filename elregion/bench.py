@@ -12,7 +12,9 @@ controller (afrbc, region, dls), in one process:
 * ``ratio`` = step_us / pinocchio_us: how much Python adds on top;
 * ``realtime_factor`` — simulated seconds per wall second of a closed-loop run with full
   logging (default 20 s);
-* ``fuzzy`` — the time of one scalar evaluation of each fuzzy system.
+* ``fuzzy`` — the time of one scalar evaluation of each fuzzy system;
+* ``discovery`` — per robot, one search of its singular sets (``search_s``) and a read of the
+  same result from the disk cache (``cached_s``, :mod:`elregion.discovery_cache`).
 
 Timings are wall-clock medians on whatever else the machine is doing; run it on a quiet
 machine and compare medians, not single calls.
@@ -160,6 +162,38 @@ def bench_fuzzy(repeats: int = 20000) -> list[dict]:
     return rows
 
 
+def bench_discovery(config: str, preset: str) -> dict:
+    """Seconds of one search of the case's singular sets, and of a read from the disk cache.
+
+    The cached read goes to a temporary cache directory, so the user's cache is untouched.
+    """
+    import tempfile
+
+    from elregion import discovery_cache
+    from elregion.assembly import discover, load_robot
+
+    scenario, _ = load_scenario(bundled_configs()[config], preset)
+    robot = load_robot(scenario)
+    start = time.perf_counter()
+    report = discover(robot, scenario, disk=False)
+    search = time.perf_counter() - start
+    saved = {k: os.environ.get(k) for k in ("ELREGION_CACHE", "ELREGION_CACHE_DIR")}
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ["ELREGION_CACHE"], os.environ["ELREGION_CACHE_DIR"] = "on", tmp
+        try:
+            sp = scenario.singularities
+            discovery_cache.store_report(
+                discovery_cache.report_key(robot, sp.measure, sp.samples, sp.seed), report)
+            reads = _time_calls(lambda: discover(robot, scenario), [()] * 20, warmup=2)
+        finally:
+            for k, v in saved.items():
+                if v is None:
+                    os.environ.pop(k, None)
+                else:
+                    os.environ[k] = v
+    return {"robot": config, "search_s": search, "cached_s": statistics.median(reads) * 1e-6}
+
+
 def machine() -> dict:
     """What the numbers were measured on."""
     cpu = platform.processor() or platform.machine()
@@ -233,7 +267,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
                 print(f"bench: {robot} {c} ...", file=sys.stderr, flush=True)
             rows.append(bench_case(config, preset, c, steps=args.steps,
                                    duration=args.duration))
-    data: dict[str, Any] = {"machine": machine(), "cases": rows, "fuzzy": bench_fuzzy()}
+    discovery = [bench_discovery(names[r][1], names[r][2]) for r in robots]
+    data: dict[str, Any] = {"machine": machine(), "cases": rows, "fuzzy": bench_fuzzy(),
+                            "discovery": discovery}
     if args.json:
         write_json(args.json, data)
     if args.json != "-":
@@ -242,4 +278,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(_table(rows))
         print("one fuzzy evaluation: " + ", ".join(f"{r['system']} {r['us']:.1f} µs"
                                                   for r in data["fuzzy"]))
+        print("singular-set search: " + ", ".join(
+            f"{r['robot']} {r['search_s']:.2f} s (cached {r['cached_s'] * 1e3:.1f} ms)"
+            for r in discovery))
     return 0

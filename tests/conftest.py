@@ -17,6 +17,10 @@ settings.register_profile("deterministic", derandomize=True, database=None)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "deterministic"))
 
+# Every test searches the singular sets itself (and its subprocesses inherit this): the disk
+# cache of elregion.discovery_cache is tested on its own, in tests/test_discovery_cache.py.
+os.environ["ELREGION_CACHE"] = "off"
+
 ROOT = Path(__file__).resolve().parents[1]
 EXO_URDF = ROOT / "robots" / "exo2dof" / "exo2dof.urdf"
 

@@ -165,6 +165,8 @@ def test_bench_json_schema(tmp_path) -> None:
         assert case["step_us"] > 0 and case["pinocchio_us"] > 0
         assert case["ratio"] == pytest.approx(case["step_us"] / case["pinocchio_us"], rel=0.02)
     assert {f["system"] for f in data["fuzzy"]} >= {"table_i_system(q2, dq2)"}
+    (found,) = data["discovery"]
+    assert found["robot"] == "exo2dof" and 0 < found["cached_s"] < found["search_s"]
 
 
 def test_bench_bad_robot() -> None:

@@ -246,6 +246,12 @@ def test_compare_reports_the_choice_under_params(tmp_path, tuning) -> None:
     assert ran.returncode == 0, ran.stderr
     assert "region_tuned: beta = " in ran.stdout and "best_effort: beta = " in ran.stdout
     assert "from_cache = true" in ran.stdout
+    sim = tmp_path / "s.json"  # simulate's report carries the same choice
+    ran = run("simulate", "--controller", "region_tuned", *args[3:], "--json", str(sim))
+    assert ran.returncode == 0, ran.stderr
+    report = json.loads(sim.read_text())
+    assert {k: report["params"][k] for k in ("beta", "k_p", "k_x")} == \
+        {k: p[k] for k in ("beta", "k_p", "k_x")}
 
 
 @pytest.mark.slow

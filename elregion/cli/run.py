@@ -99,6 +99,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     report["status"], reason = tracking_status(setup, result, report["metrics"])
     if reason:
         report["status_reason"] = reason
+    params = controller_report(setup.controller)
+    if params is not None:
+        report["params"] = params  # region_tuned's choice, as in compare's rows
     with OutputSet() as outputs:
         if args.json and args.json != "-":
             write_json(outputs.file(args.json, "--json"), report)
