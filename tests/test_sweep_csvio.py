@@ -104,7 +104,7 @@ def test_sidecar_holds_the_definition(written) -> None:
     side = sidecar_path(path)
     assert side == path.parent / "runs.csv.json"
     data = json.loads(side.read_text())
-    assert data["format"] == "elregion sweep" and data["format_version"] == FORMAT_VERSION == 3
+    assert data["format"] == "elregion sweep" and data["format_version"] == FORMAT_VERSION == 4
     assert data["fingerprint"] == d.fingerprint()
     assert data["scenario"] == scenario_to_dict(d.scenario) and data["preset"] == d.preset
     assert data["grid"] == [["b_E", "regions.b_external", [-1.0, 0.2, 0.26]],
@@ -154,7 +154,7 @@ def test_refuses_another_sweeps_csv(written) -> None:
     ("no sidecar", "is not an elregion sweep CSV (no sidecar runs.csv.json"),
     ("foreign sidecar", "runs.csv.json exists and is not an elregion sweep sidecar"),
     ("broken sidecar", "runs.csv.json exists and is not an elregion sweep sidecar"),
-    ("old sidecar", "its sidecar runs.csv.json is of format v2; this elregion writes v3"),
+    ("old sidecar", "its sidecar runs.csv.json is of format v2; this elregion writes v4"),
     ("other columns", "its columns are not this sweep's"),
 ])
 def test_refuses_a_csv_it_cannot_resume(written, damage, fragment) -> None:
@@ -186,7 +186,7 @@ def test_recognises_the_older_comment_header_format(tmp_path) -> None:
         read_sweep_csv(path, d)
     assert str(e.value) == (
         f"--out {path} is a sweep CSV of the older format v2 ('#' header lines); this elregion "
-        "writes v3 (a plain CSV and old.csv.json) and cannot resume it: choose another --out or "
+        "writes v4 (a plain CSV and old.csv.json) and cannot resume it: choose another --out or "
         "remove it to start over")
 
 

@@ -39,7 +39,8 @@ def fake_rows(d: SweepDefinition, seed: int = 0) -> list[dict]:
             row = {"point": p, "sample": s, **values, "seed": int(rng.integers(0, 2**31 - 1))}
             if values.get("b_E") == -1.0:
                 row.update({"q0_rad": None, **dict.fromkeys(METRICS), "diverged_at_s": None,
-                            "run_time_s": 0.0, "status": "failed",
+                            "run_time_s": 0.0, "status": "failed", "tracking": None,
+                            "tracking_reason": None,
                             "error": "regions.b_external: -1.0 is out of range; expected > 0"})
             else:
                 metrics = {k: float(rng.random() * 10.0 ** rng.integers(-6, 3)) for k in METRICS}
@@ -48,10 +49,12 @@ def fake_rows(d: SweepDefinition, seed: int = 0) -> list[dict]:
                                orientation_max_error_rad=None)
                 row.update({"q0_rad": [float(v) for v in rng.uniform(-1, 1, 2)], **metrics,
                             "diverged_at_s": None, "run_time_s": float(rng.random()),
-                            "status": "ok", "error": ""})
+                            "status": "ok", "tracking": "ok", "tracking_reason": "",
+                            "error": ""})
             rows.append(row)
     ok = [r for r in rows if r["status"] == "ok"]
-    ok[-1].update(status="diverged", diverged=True, diverged_at_s=0.059,
+    ok[-1].update(status="diverged", diverged=True, diverged_at_s=0.059, tracking=None,
+                  tracking_reason=None,
                   error="diverged at t = 0.059 s: non-finite torque or state")
     return rows
 

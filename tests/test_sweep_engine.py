@@ -42,6 +42,7 @@ from elregion.sweep import (
 from elregion.sweep import cluster as sweep_cluster
 from elregion.sweep import command as sweep_command
 from elregion.sweep.definition import FORMAT_VERSION
+from elregion.zoo.status import run_status
 from tests.conftest import BOOM
 from tests.test_sweep_data import (
     PARAMS,
@@ -135,6 +136,10 @@ def test_sweep_rows_statuses_and_csv(full) -> None:
     assert all(r["task_rmse_m"] is None and r["q0_rad"] is None for r in failed)
     ok = [r for r in rows if r["b_E"] != -1.0]
     assert all(r["status"] == "ok" and r["error"] == "" for r in ok)
+    assert all(r["tracking"] is None and r["tracking_reason"] is None for r in failed)
+    for r in ok:  # the zoo's rule, on the row's own metrics
+        assert (r["tracking"], r["tracking_reason"]) == run_status(
+            "ok", r, [40.0, 40.0], pose=False, saturation_fraction=r["saturation_fraction"])
     assert all(r["diverged_at_s"] is None and r["diverged"] is False for r in ok)
     assert all(finite(r[k]) for r in ok for k in METRICS if k not in (
         "diverged", "exit_singular_region_s", "first_exit_singular_region_s", "region_entries",
@@ -401,7 +406,9 @@ def test_cli_one_worker_gives_the_same_rows(full, tmp_path, capsys) -> None:
     captured = capsys.readouterr()
     assert captured.err == ""
     assert f"definition in {sidecar_path(path)}" in captured.out
-    assert "12 of 12 runs: 8 ok, 0 diverged, 4 failed" in captured.out
+    short = sum(r["tracking"] == "failed_to_track" for r in data_rows(path))  # 0.2 s runs
+    ok = "8 ok" + (f" ({short} of them failed to track)" if short else "")
+    assert f"12 of 12 runs: {ok}, 0 diverged, 4 failed" in captured.out
     assert "best RMSE" in captured.out and "best effort" in captured.out
     assert "failed x4" in captured.out
 

@@ -39,6 +39,31 @@ def test_summary_ranks_points_by_mean_over_ok_samples(tmp_path) -> None:
         plot_tradeoff(summary, tmp_path / "missing" / "t.png")
 
 
+def test_a_setting_that_failed_to_track_is_not_ranked() -> None:
+    d = definition()
+    rows = fake_rows(d)
+    for r in rows:
+        if r["status"] == "ok":
+            r["tracking"], r["tracking_reason"] = "ok", ""
+    plain = summarise(rows, d)
+    cheapest = plain.best_effort.point
+    for r in rows:  # the cheapest setting did not follow the path in one of its samples
+        if r["point"] == cheapest and r["status"] == "ok":
+            r["tracking"], r["tracking_reason"] = "failed_to_track", "position RMSE 30 mm > 20 mm"
+            break
+    summary = summarise(rows, d)
+    assert summary.points[cheapest].failed_to_track == 1 and summary.failed_to_track == 1
+    assert summary.best_effort.point != cheapest and summary.best_rmse.point != cheapest
+    assert summary.points[cheapest].effort_nm2s == plain.points[cheapest].effort_nm2s
+    assert "7 ok (1 of them failed to track)" in summary.text().splitlines()[0]
+    for r in rows:
+        if r["status"] == "ok":
+            r["tracking"] = "failed_to_track"
+    nothing = summarise(rows, d)
+    assert nothing.best_rmse is None and nothing.best_effort is None
+    assert "no setting tracked in every ok run" in nothing.text()
+
+
 def test_summary_without_an_ok_row_ranks_nothing(tmp_path) -> None:
     d = definition(["N=3,5", "duration=1"], samples=2)
     rows = [{"point": p, "sample": s, "N": n, "status": "failed", "task_rmse_m": None,

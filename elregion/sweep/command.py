@@ -50,8 +50,11 @@ configured (the config's own noise seed and q0), so that a row is exactly the ru
 files (--out runs.csv): runs.csv is a plain CSV (header line, then one row per run, read by
 pandas.read_csv or csv.DictReader without options): point, sample, the parameters, seed,
 q0_rad, the metrics of `elregion simulate`, diverged_at_s (empty unless diverged),
-run_time_s, status (ok, diverged, failed) and error (why a run failed or diverged:
-"diverged at t = 0.25 s: non-finite torque or state"); vector cells are JSON lists.
+run_time_s, status (ok, diverged, failed: whether the run finished), tracking (of a
+finished run: ok, or failed_to_track when its position RMSE is above 20 mm, a pose task's
+orientation RMSE above 0.2 rad, or the torque sits at its limits in more than 5 % of the
+window; such a setting is never named best), tracking_reason, and error (why a run failed or
+diverged: "diverged at t = 0.25 s: non-finite torque or state"); vector cells are JSON lists.
 runs.csv.json, the sidecar, holds the sweep's definition: fingerprint, format version,
 scenario, preset, grid, samples, seed, spread, creation time. Both are rewritten atomically
 (sidecar first) every few seconds, at the end and on Ctrl-C. Rerunning the same sweep on an

@@ -91,6 +91,8 @@ def _parse_row(raw: dict[str, str], definition: SweepDefinition,
         row["diverged_at_s"] = _float_cell(raw["diverged_at_s"])
         row["run_time_s"] = float(raw["run_time_s"])
         row["status"], row["error"] = raw["status"], raw["error"]
+        row["tracking"] = raw["tracking"] or None
+        row["tracking_reason"] = raw["tracking_reason"] if row["tracking"] else None
     except (KeyError, ValueError, TypeError):
         return None
     return row

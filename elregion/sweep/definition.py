@@ -33,7 +33,7 @@ __all__ = [
 ]
 
 # 3: plain CSV + <out>.json sidecar; 2: '#' header lines, diverged_at_s; 1: the first.
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4  # v4: the tracking and tracking_reason columns
 DEFAULT_Q0_SPREAD = 0.05  # [rad]
 # Runs (grid points × samples) one sweep may have. A run costs 0.1–10 s of a core, so 10⁵ runs
 # are hours to days on a workstation; the main process keeps every row (~3 kB each: ~300 MB)

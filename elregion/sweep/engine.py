@@ -146,15 +146,17 @@ def run_one(spec: RunSpec) -> dict:
     Returns:
         ``seed``, ``q0_rad`` (list, or None if it failed before), every metric of
         :data:`~elregion.metrics.METRICS`, ``diverged_at_s`` (None unless diverged),
-        ``run_time_s`` (build + simulate [s]), ``status`` and ``error`` (empty for ok rows).
+        ``run_time_s`` (build + simulate [s]), ``status``, ``tracking`` and
+        ``tracking_reason`` (:mod:`elregion.sweep.rows`), ``error`` (empty for ok rows).
     """
     # The one import of the simulator's entry points in the sweep: repoint it here.
     from elregion.assembly import build, load_robot
     from elregion.sim import simulate
+    from elregion.zoo.status import run_status
 
     start = time.perf_counter()
     row: dict[str, Any] = {"seed": None, "q0_rad": None, **dict.fromkeys(METRICS),
-                           "diverged_at_s": None}
+                           "diverged_at_s": None, "tracking": None, "tracking_reason": None}
     try:
         scenario = scenario_from_dict(spec.scenario)
         row["seed"] = scenario.seed
@@ -179,8 +181,13 @@ def run_one(spec: RunSpec) -> dict:
             row["status"], row["error"] = "diverged", _divergence_error(result)
         else:
             row["status"], row["error"] = "ok", ""
+            row["tracking"], row["tracking_reason"] = run_status(
+                "ok", metrics, [float(v) for v in setup.torque_limit],
+                pose=setup.robot.task.kind == "pose",
+                saturation_fraction=metrics.get("saturation_fraction"))
     except Exception as e:  # a failed run is a row, never a crashed sweep
-        row.update(dict.fromkeys(METRICS), diverged_at_s=None)
+        row.update(dict.fromkeys(METRICS), diverged_at_s=None, tracking=None,
+                   tracking_reason=None)
         row["status"], row["error"] = "failed", _one_line(e)
     row["run_time_s"] = time.perf_counter() - start
     return row

@@ -4,7 +4,11 @@ A row is a dict with the keys of :func:`columns`: ``point`` and ``sample`` (the 
 ``point * samples + sample``), the grid point's parameter values, ``seed`` and ``q0_rad`` (the
 run's noise seed and start [rad]), every metric of :data:`elregion.metrics.METRICS`,
 ``diverged_at_s`` [s], ``run_time_s`` (build + simulate [s]), ``status`` (one of
-:data:`STATUSES`) and ``error`` (empty for ok rows). Missing values are None.
+:data:`STATUSES`: whether the run finished), ``tracking`` (for a finished run, ``ok`` or
+``failed_to_track`` by the rule of :func:`elregion.zoo.status.run_status`: position RMSE
+above 20 mm, a pose task's orientation RMSE above 0.2 rad, or the torque pinned at its limits
+in more than 5 % of the window; None for a run that did not finish), ``tracking_reason`` (why
+not, empty when it tracked) and ``error`` (empty for ok rows). Missing values are None.
 """
 
 from __future__ import annotations
@@ -25,12 +29,14 @@ FINISHED = ("ok", "diverged")
 
 
 def columns(definition: SweepDefinition) -> list[str]:
-    """CSV columns: indices, parameters, seed, start, metrics, divergence, time, status, error."""
+    """CSV columns: indices, parameters, seed, start, metrics, divergence, time, statuses, error."""
     return ["point", "sample", *(p.name for p in definition.grid), "seed", "q0_rad",
-            *METRICS, "diverged_at_s", "run_time_s", "status", "error"]
+            *METRICS, "diverged_at_s", "run_time_s", "status", "tracking", "tracking_reason",
+            "error"]
 
 
 def failed_result(seed: int | None, error: str, run_time_s: float = 0.0) -> dict[str, Any]:
     """The result part of a ``failed`` row: no start, no metrics, the one-line ``error``."""
     return {"seed": seed, "q0_rad": None, **dict.fromkeys(METRICS), "diverged_at_s": None,
-            "run_time_s": run_time_s, "status": "failed", "error": error}
+            "run_time_s": run_time_s, "status": "failed", "tracking": None,
+            "tracking_reason": None, "error": error}

@@ -1,7 +1,10 @@
 """What a sweep found: per-setting means over ok samples, the best settings, the trade-off plot.
 
-A setting (grid point) is ranked only on its ``ok`` rows with a finite RMSE and effort; its
-``diverged`` and ``failed`` samples are counted and shown, never averaged. Pure functions of
+A setting (grid point) is averaged over its ``ok`` rows with a finite RMSE and effort; its
+``diverged`` and ``failed`` samples are counted and shown, never averaged. It is ranked (best
+RMSE, best effort) only if every one of those rows tracked (``tracking`` is not
+``failed_to_track``, :mod:`elregion.sweep.rows`): the cheapest setting is no answer when the
+arm did not follow the path. Pure functions of
 the rows: :func:`summarise` works as well on rows read back with
 :func:`elregion.sweep.read_sweep_csv` as on those of a sweep that just ran.
 """
@@ -36,6 +39,7 @@ class PointStats:
         rmse_std_m: Their standard deviation [m].
         effort_nm2s: Mean effort ∫‖τ‖² dt [N²·m²·s].
         effort_std_nm2s: Its standard deviation [N²·m²·s].
+        failed_to_track: Its ok rows that did not track (such a point is not ranked).
     """
 
     point: int
@@ -47,6 +51,7 @@ class PointStats:
     rmse_std_m: float | None
     effort_nm2s: float | None
     effort_std_nm2s: float | None
+    failed_to_track: int = 0
 
 
 def _label(values: dict[str, Any], names: Sequence[str]) -> str:
@@ -61,10 +66,12 @@ class SweepSummary:
         points: Statistics of every grid point that has rows, by point index.
         counts: Rows per status.
         total: Runs of the sweep.
-        best_rmse: The point with the smallest mean RMSE among ok rows (None: no ok row).
-        best_effort: The point with the smallest mean effort among ok rows.
+        best_rmse: The point with the smallest mean RMSE among the points that tracked in
+            every ok row (None: no such point).
+        best_effort: The point with the smallest mean effort among them.
         failures: Distinct failure messages with their row counts, most frequent first.
         varying: Names of the parameters with more than one value (labels use these).
+        failed_to_track: Ok rows that did not track, over all points.
     """
 
     points: list[PointStats]
@@ -74,6 +81,7 @@ class SweepSummary:
     best_effort: PointStats | None
     failures: list[tuple[str, int]]
     varying: list[str]
+    failed_to_track: int = 0
 
     def label(self, stats: PointStats) -> str:
         """``b_E=0.2, mass_error=0`` of a point (its varying parameters)."""
@@ -83,7 +91,9 @@ class SweepSummary:
         """The summary as lines for a terminal."""
         c = self.counts
         done = sum(c.values())
-        lines = [f"{done} of {self.total} runs: {c['ok']} ok, {c['diverged']} diverged, "
+        ok = f"{c['ok']} ok" + (f" ({self.failed_to_track} of them failed to track)"
+                                if self.failed_to_track else "")
+        lines = [f"{done} of {self.total} runs: {ok}, {c['diverged']} diverged, "
                  f"{c['failed']} failed"]
         for title, best in (("best RMSE  ", self.best_rmse), ("best effort", self.best_effort)):
             if best is None or best.rmse_m is None or best.effort_nm2s is None:
@@ -93,7 +103,8 @@ class SweepSummary:
                          f"effort {best.effort_nm2s:.4g} N²·m²·s (mean of {best.ok} ok of "
                          f"{n} samples)")
         if self.best_rmse is None:
-            lines.append("  no ok run: nothing to rank")
+            lines.append("  no setting tracked in every ok run: nothing to rank"
+                         if c["ok"] else "  no ok run: nothing to rank")
         for message, n in self.failures[:5]:
             lines.append(f"  failed x{n}: {message}")
         if len(self.failures) > 5:
@@ -136,12 +147,14 @@ def summarise(rows: Sequence[dict[str, Any]], definition: SweepDefinition) -> Sw
         stats.append(PointStats(
             p, points[p], n["ok"], n["diverged"], n["failed"],
             float(rmse.mean()) if ok else None, float(rmse.std()) if ok else None,
-            float(effort.mean()) if ok else None, float(effort.std()) if ok else None))
-    ranked = [s for s in stats if s.rmse_m is not None]
+            float(effort.mean()) if ok else None, float(effort.std()) if ok else None,
+            sum(r.get("tracking") == "failed_to_track" for r in ok)))
+    ranked = [s for s in stats if s.rmse_m is not None and not s.failed_to_track]
     best_rmse = min(ranked, key=lambda s: (s.rmse_m, s.point)) if ranked else None
     best_effort = min(ranked, key=lambda s: (s.effort_nm2s, s.point)) if ranked else None
     return SweepSummary(stats, counts, definition.n_runs, best_rmse, best_effort,
-                        sorted(failures.items(), key=lambda kv: (-kv[1], kv[0])), varying)
+                        sorted(failures.items(), key=lambda kv: (-kv[1], kv[0])), varying,
+                        sum(s.failed_to_track for s in stats))
 
 
 def plot_tradeoff(summary: SweepSummary, path: str | os.PathLike[str], *,
@@ -180,6 +193,8 @@ def plot_tradeoff(summary: SweepSummary, path: str | os.PathLike[str], *,
                     yerr=(s.rmse_std_m or 0.0) * 1e3 if s.ok > 1 else None,
                     fmt="o", ms=6, capsize=3, color="tab:blue", ecolor="0.6")
         extra = f" ({s.ok}/{s.ok + s.diverged + s.failed} ok)" if s.diverged or s.failed else ""
+        if s.failed_to_track:
+            extra += f" ({s.failed_to_track} failed to track)"
         ax.annotate(summary.label(s) + extra, (s.effort_nm2s, s.rmse_m * 1e3),
                     textcoords="offset points", xytext=(6, 4), fontsize=7)
     for best, color, name in ((summary.best_rmse, "tab:green", "best RMSE"),
