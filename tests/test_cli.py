@@ -322,3 +322,23 @@ def test_a_run_that_does_not_track_says_so_and_exits_4(tmp_path, capsys) -> None
                  "--set", "plant.torque_limit=0.5", "--json", "-"]) == 0
     rows = json.loads(capsys.readouterr().out)["results"]
     assert rows[0]["status"] == "failed_to_track"
+
+
+# ----------------------------------------------------------------------------- --mjcf
+def test_mjcf_sets_the_mujoco_plant_and_a_set_wins(tmp_path) -> None:
+    from elregion.cli import build_parser
+    from elregion.cli.common import scenario_from_args
+
+    mjcf = tmp_path / "arm.xml"
+    mjcf.write_text("<mujoco/>")
+    args = build_parser().parse_args(["simulate", "--mjcf", str(mjcf)])
+    scenario, _ = scenario_from_args(args)
+    assert (scenario.plant.engine, scenario.plant.mjcf) == ("mujoco", str(mjcf))
+    args = build_parser().parse_args(["compare", "--mjcf", str(mjcf), "--set",
+                                      "plant.mjcf=other.xml"])
+    assert scenario_from_args(args)[0].plant.mjcf == "other.xml"
+
+
+def test_a_missing_mjcf_is_one_line_before_any_run(tmp_path) -> None:
+    assert_bad_input(run("simulate", "--mjcf", str(tmp_path / "none.xml")), "--mjcf",
+                     "no such file")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 from elregion.parsing import number, number_list, whole_number
@@ -95,6 +96,12 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="set any scenario key: a dotted key such as plant.armature=0.02, "
                           "afrbc.K2=20:10, or an alias (b_E=0.3); repeatable")
+    plant = p.add_argument_group("plant")
+    plant.add_argument("--mjcf", metavar="FILE",
+                       help="MJCF file of the plant alone, stepped in MuJoCo (pip install "
+                            "'elregion[mujoco]'); the controller keeps the URDF's model, whose "
+                            "joints the file must match. Sets plant.engine=mujoco and "
+                            "plant.mjcf=FILE (a --set of either wins)")
 
 
 def scenario_from_args(args: argparse.Namespace) -> tuple[Any, str]:
@@ -123,6 +130,10 @@ def scenario_from_args(args: argparse.Namespace) -> tuple[Any, str]:
         over["q0"] = args.q0
     if args.mass_error is not None:
         over["mass_error"] = args.mass_error
+    if getattr(args, "mjcf", None):
+        if not Path(args.mjcf).is_file():
+            raise ConfigError(f"--mjcf {args.mjcf}: no such file")
+        over.update({"plant.engine": "mujoco", "plant.mjcf": str(args.mjcf)})
     over.update(settings)
     if over:
         scenario = apply_overrides(scenario, over)
