@@ -13,6 +13,8 @@ controller (afrbc, region, dls), in one process:
 * ``realtime_factor`` — simulated seconds per wall second of a closed-loop run with full
   logging (default 20 s);
 * ``fuzzy`` — the time of one scalar evaluation of each fuzzy system;
+* ``plant`` — per robot, the plant's integrator step (RK4 on ABA with friction) on the Python
+  path (``python_us``) and in the compiled core (``compiled_us``, :mod:`elregion.core`);
 * ``discovery`` — per robot, one search of its singular sets (``search_s``) and a read of the
   same result from the disk cache (``cached_s``, :mod:`elregion.discovery_cache`).
 
@@ -162,6 +164,35 @@ def bench_fuzzy(repeats: int = 20000) -> list[dict]:
     return rows
 
 
+def bench_plant(config: str, preset: str, steps: int = 3000) -> dict:
+    """Median µs of one plant integrator step (RK4 on ABA with friction), Python and compiled.
+
+    On the states of a short closed-loop run of the case; ``compiled_us`` is None when the
+    compiled core is not built or cannot take the robot (:mod:`elregion.core`).
+    """
+    from elregion import core
+    from elregion.plants.base import rk4
+    from elregion.plants.pinocchio_plant import PinocchioPlant
+
+    scenario, _ = load_scenario(bundled_configs()[config], preset)
+    scenario = dataclasses.replace(scenario, duration=min(scenario.duration, 1.0))
+    setup = build(scenario, preset)
+    result = simulate(setup)
+    plant = setup.plant
+    assert isinstance(plant, PinocchioPlant)  # the bundled cases' engine
+    held = [(q, v, tau) for q, v, tau in zip(result.q, result.dq, result.tau)][:steps]
+    python = _time_calls(lambda q, v, tau: rk4(plant._accel, q, v, tau, plant.h), held)
+    compiled = None
+    model = setup.robot.model
+    fast = core.plant_core(model, plant.viscous, plant.coulomb, plant.coulomb_speed) \
+        if core.core_mode() != "python" else None
+    if fast is not None:
+        compiled = statistics.median(
+            _time_calls(lambda q, v, tau: fast.rk4(q, v, tau, plant.h), held))
+    return {"robot": config, "n": setup.robot.n, "python_us": statistics.median(python),
+            "compiled_us": compiled}
+
+
 def bench_discovery(config: str, preset: str) -> dict:
     """Seconds of one search of the case's singular sets, and of a read from the disk cache.
 
@@ -268,8 +299,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
             rows.append(bench_case(config, preset, c, steps=args.steps,
                                    duration=args.duration))
     discovery = [bench_discovery(names[r][1], names[r][2]) for r in robots]
+    plant = [bench_plant(names[r][1], names[r][2], steps=args.steps) for r in robots]
     data: dict[str, Any] = {"machine": machine(), "cases": rows, "fuzzy": bench_fuzzy(),
-                            "discovery": discovery}
+                            "discovery": discovery, "plant": plant}
     if args.json:
         write_json(args.json, data)
     if args.json != "-":
@@ -278,6 +310,10 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print(_table(rows))
         print("one fuzzy evaluation: " + ", ".join(f"{r['system']} {r['us']:.1f} µs"
                                                   for r in data["fuzzy"]))
+        print("plant step (RK4 on ABA): " + ", ".join(
+            f"{r['robot']} Python {r['python_us']:.1f} µs, compiled "
+            + ("–" if r["compiled_us"] is None else f"{r['compiled_us']:.1f} µs")
+            for r in plant))
         print("singular-set search: " + ", ".join(
             f"{r['robot']} {r['search_s']:.2f} s (cached {r['cached_s'] * 1e3:.1f} ms)"
             for r in discovery))

@@ -167,6 +167,8 @@ def test_bench_json_schema(tmp_path) -> None:
     assert {f["system"] for f in data["fuzzy"]} >= {"table_i_system(q2, dq2)"}
     (found,) = data["discovery"]
     assert found["robot"] == "exo2dof" and 0 < found["cached_s"] < found["search_s"]
+    (plant,) = data["plant"]
+    assert plant["n"] == 2 and plant["python_us"] > 0 and plant["compiled_us"] > 0
 
 
 def test_bench_bad_robot() -> None:

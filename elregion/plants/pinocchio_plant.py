@@ -3,13 +3,16 @@
 ``plant.substeps`` classic RK4 steps per control period on Pinocchio's ABA (the plant's own
 :class:`~elregion.robot.Robot`, ``plant.armature`` in its ``model.armature``), friction
 evaluated at every stage. It is the simulator's plant of before the plant had a layer of its
-own, operation for operation: a run gives the same numbers to the last bit.
+own, operation for operation: a run gives the same numbers to the last bit. The step runs in
+the compiled core when it is built (:mod:`elregion.core`; ``ELREGION_CORE=python`` runs this
+Python code, the reference the core is tested against).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from elregion.core import plant_core
 from elregion.params import PlantParams
 from elregion.plants.base import Plant, rk4
 from elregion.robot import Robot
@@ -42,9 +45,13 @@ class PinocchioPlant(Plant):
             return forward(q, v, friction(tau, v))
 
         self._accel = accel
+        # The same step compiled (elregion.core; None: this Python code runs).
+        self.core = plant_core(robot.model, self.viscous, self.coulomb, self.coulomb_speed)
 
     def _substep(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray
                  ) -> tuple[np.ndarray, np.ndarray]:
+        if self.core is not None:
+            return self.core.rk4(q, v, tau, self.h)
         return rk4(self._accel, q, v, tau, self.h)
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:

@@ -1,0 +1,107 @@
+"""The compiled core (``elregion._core``) and the choice between it and the Python reference.
+
+What the core computes today: the Pinocchio plant's integrator step — classic RK4 on the
+articulated-body algorithm of the true model, with the plant's viscous and smooth Coulomb
+friction at every stage (:class:`elregion.plants.pinocchio_plant.PinocchioPlant`). It is
+C++17 on Pinocchio's headers (nanobind, built by ``pip install .``); the Python code stays the
+readable reference that the tests compare the core against (``tests/test_core.py``).
+
+Which path runs is chosen by the environment variable ``ELREGION_CORE``:
+
+* unset or ``auto`` — the core when it is importable and supports the robot's joints, else the
+  Python path, with a one-line notice on stderr (once per process) when the extension is
+  missing;
+* ``python`` — always the Python reference;
+* ``compiled`` — the core, or a :class:`~elregion.exceptions.ConfigError` saying why not.
+
+A model the core cannot rebuild (a joint type other than revolute or prismatic, aligned or not)
+runs on the Python path, silently under ``auto``.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from elregion.exceptions import ConfigError
+
+__all__ = ["CORE_ENV", "core_mode", "load_core", "plant_core"]
+
+CORE_ENV = "ELREGION_CORE"
+_MODES = ("auto", "python", "compiled")
+_SUPPORTED = frozenset({"JointModelRX", "JointModelRY", "JointModelRZ", "JointModelPX",
+                        "JointModelPY", "JointModelPZ", "JointModelRevoluteUnaligned",
+                        "JointModelPrismaticUnaligned"})
+_noticed = False
+
+
+def core_mode() -> str:
+    """``auto``, ``python`` or ``compiled``, from ``ELREGION_CORE`` (see the module docstring)."""
+    mode = os.environ.get(CORE_ENV, "auto").strip().lower() or "auto"
+    if mode not in _MODES:
+        raise ConfigError(f"{CORE_ENV}={mode!r}: expected one of {', '.join(_MODES)}")
+    return mode
+
+
+def load_core() -> ModuleType | None:
+    """The extension module under the current mode, or None for the Python path."""
+    global _noticed
+    mode = core_mode()
+    if mode == "python":
+        return None
+    try:
+        from elregion import _core
+    except ImportError as e:
+        if mode == "compiled":
+            raise ConfigError(f"{CORE_ENV}=compiled but the compiled core cannot be imported "
+                              f"({e}); reinstall with `pip install .`") from None
+        if not _noticed:
+            _noticed = True
+            print(f"elregion: the compiled core is not available ({e}); using the Python "
+                  f"reference ({CORE_ENV}=python silences this)", file=sys.stderr)
+        return None
+    return _core
+
+
+def plant_core(model: Any, viscous: np.ndarray, coulomb: np.ndarray,
+               coulomb_speed: float) -> Any | None:
+    """A compiled plant of the Pinocchio ``model`` with this friction, or None (Python path).
+
+    Args:
+        model: The plant's ``pinocchio.Model`` (armature and gravity included).
+        viscous: Viscous friction per joint [N·m·s/rad], shape (nv,).
+        coulomb: Coulomb friction per joint [N·m], shape (nv,).
+        coulomb_speed: Speed of the smooth Coulomb law's tanh [rad/s].
+
+    Raises:
+        ConfigError: ``ELREGION_CORE=compiled`` and the core is missing or cannot rebuild the
+            model.
+    """
+    core = load_core()
+    if core is None:
+        return None
+    kinds = [j.shortname() for j in model.joints][1:]
+    unsupported = sorted(set(kinds) - _SUPPORTED)
+    if unsupported or model.nq != model.nv:
+        if core_mode() == "compiled":
+            raise ConfigError(f"{CORE_ENV}=compiled: the compiled core has no joint of type "
+                              f"{', '.join(unsupported) or 'with nq != nv'}")
+        return None
+    joints = list(model.joints)[1:]
+    axes = [np.asarray(j.extract().axis, dtype=float) if k.endswith("Unaligned") else
+            np.zeros(3) for j, k in zip(joints, kinds)]
+    placements = list(model.jointPlacements)[1:]
+    inertias = list(model.inertias)[1:]
+    return core.PlantCore(
+        kinds, [int(p) for p in list(model.parents)[1:]],
+        [np.asarray(p.rotation, dtype=float) for p in placements],
+        [np.asarray(p.translation, dtype=float) for p in placements], axes,
+        [float(i.mass) for i in inertias], [np.asarray(i.lever, dtype=float) for i in inertias],
+        [np.asarray(i.inertia, dtype=float) for i in inertias],
+        np.asarray(model.armature, dtype=float), np.asarray(model.gravity.linear, dtype=float),
+        np.asarray(viscous, dtype=float), np.asarray(coulomb, dtype=float),
+        float(coulomb_speed))
