@@ -170,7 +170,6 @@ def bench_plant(config: str, preset: str, steps: int = 3000) -> dict:
     On the states of a short closed-loop run of the case; ``compiled_us`` is None when the
     compiled core is not built or cannot take the robot (:mod:`elregion.core`).
     """
-    from elregion import core
     from elregion.plants.base import rk4
     from elregion.plants.pinocchio_plant import PinocchioPlant
 
@@ -183,9 +182,7 @@ def bench_plant(config: str, preset: str, steps: int = 3000) -> dict:
     held = [(q, v, tau) for q, v, tau in zip(result.q, result.dq, result.tau)][:steps]
     python = _time_calls(lambda q, v, tau: rk4(plant._accel, q, v, tau, plant.h), held)
     compiled = None
-    model = setup.robot.model
-    fast = core.plant_core(model, plant.viscous, plant.coulomb, plant.coulomb_speed) \
-        if core.core_mode() != "python" else None
+    fast = plant.core  # the compiled step the run itself used (None: the Python path)
     if fast is not None:
         compiled = statistics.median(
             _time_calls(lambda q, v, tau: fast.rk4(q, v, tau, plant.h), held))

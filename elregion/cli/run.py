@@ -41,6 +41,18 @@ def tracking_status(setup: Any, result: Any, metrics: dict) -> tuple[str, str]:
                       saturation_fraction=metrics.get("saturation_fraction"))
 
 
+def _outcome(setup: Any, result: Any, metrics: dict) -> dict[str, Any]:
+    """``status`` (and ``status_reason``) of a run, and its controller's report as ``params``."""
+    out: dict[str, Any] = {}
+    out["status"], reason = tracking_status(setup, result, metrics)
+    if reason:
+        out["status_reason"] = reason
+    params = controller_report(setup.controller)
+    if params is not None:
+        out["params"] = params  # region_tuned's choice
+    return out
+
+
 def _check_extras(args: argparse.Namespace) -> None:
     """Fail at once, not after the run, when an output needs an extra that is missing."""
     from elregion.exceptions import ConfigError
@@ -96,12 +108,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         "seed": scenario.seed,
         "metrics": result.metrics(),
     }
-    report["status"], reason = tracking_status(setup, result, report["metrics"])
-    if reason:
-        report["status_reason"] = reason
-    params = controller_report(setup.controller)
-    if params is not None:
-        report["params"] = params  # region_tuned's choice, as in compare's rows
+    report.update(_outcome(setup, result, report["metrics"]))
     with OutputSet() as outputs:
         if args.json and args.json != "-":
             write_json(outputs.file(args.json, "--json"), report)
@@ -130,6 +137,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
               "up to that point were written", file=sys.stderr)
         return EXIT_DIVERGED
     if report["status"] == "failed_to_track":
+        reason = report.get("status_reason", "")
         print(f"elregion simulate: the run did not track ({reason}); results were written",
               file=sys.stderr)
         return EXIT_FAILED_TO_TRACK
@@ -190,12 +198,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         sc = dataclasses.replace(scenario, controller=name)
         setup, result = run_one(sc, preset, args.quiet, f"compare {name}", cache=cache)
         row: dict[str, Any] = {"controller": name, "metrics": result.metrics()}
-        row["status"], reason = tracking_status(setup, result, row["metrics"])
-        if reason:
-            row["status_reason"] = reason
-        params = controller_report(setup.controller)
-        if params is not None:
-            row["params"] = params
+        row.update(_outcome(setup, result, row["metrics"]))
         results.append(row)
     data = {"scenario": {"preset": preset, **scenario_to_dict(scenario)}, "results": results}
     with OutputSet() as outputs:
