@@ -3,8 +3,12 @@
 For each case (the exoskeleton's ``default`` preset, UR5 ``elbow_pose``, Panda ``reach``) and
 controller (afrbc, region, dls), in one process:
 
-* ``step_us`` — median time of one control step (``Controller.compute``) over the states of a
-  closed-loop run, after a warm-up; ``step_us_p10``/``p90`` give the spread;
+* ``path`` — ``python`` (the reference) or ``compiled``: a controller the compiled core
+  implements (:mod:`elregion.core`: dls, pinv, transpose) gets a row on each path, its step
+  timed inside C++ and its run on the compiled closed loop;
+* ``step_us`` — median time of one control step (``Controller.compute``, or the core's
+  ``compute``) over the states of a closed-loop run, after a warm-up; ``step_us_p10``/``p90``
+  give the spread;
 * ``pinocchio_us`` — median time of the Pinocchio calls such a step needs, done alone: the
   frame Jacobian and its time derivative (``computeJointJacobiansTimeVariation``,
   ``updateFramePlacement``, ``getFrameJacobian``, ``getFrameJacobianTimeVariation``) and the
@@ -25,6 +29,7 @@ machine and compare medians, not single calls.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import os
 import platform
@@ -67,14 +72,44 @@ def _time_calls(fn, args_list, warmup: int = 200) -> list[float]:
     return out
 
 
+@contextlib.contextmanager
+def _core_path(path: str):
+    """``ELREGION_CORE`` set to ``path`` for the block (then as it was)."""
+    from elregion.core import CORE_ENV
+
+    old = os.environ.get(CORE_ENV)
+    os.environ[CORE_ENV] = path
+    try:
+        yield
+    finally:
+        if old is None:
+            del os.environ[CORE_ENV]
+        else:
+            os.environ[CORE_ENV] = old
+
+
 def bench_case(config: str, preset: str, controller: str, *, steps: int = 3000,
-               duration: float = 20.0) -> dict:
-    """Measure one case (see the module docstring); returns its row of the JSON."""
+               duration: float = 20.0, path: str = "python") -> dict | None:
+    """Measure one case on one path (see the module docstring); returns its row of the JSON.
+
+    ``path`` is ``python`` (the reference) or ``compiled`` (the core's controller and closed
+    loop; None when this controller has no compiled counterpart or the core is missing).
+    """
+    with _core_path(path):
+        return _bench_case(config, preset, controller, steps=steps, duration=duration,
+                           path=path)
+
+
+def _bench_case(config: str, preset: str, controller: str, *, steps: int, duration: float,
+                path: str) -> dict | None:
     base, _ = load_scenario(bundled_configs()[config], preset)
     # States of a short closed-loop run: what the step sees in use.
     short = dataclasses.replace(base, controller=controller,
                                 duration=max(steps * base.dt, 10 * base.dt))
     setup = build(short, preset)
+    compiled = setup.controller.compiled() if path == "compiled" else None
+    if path == "compiled" and compiled is None:
+        return None
     run = simulate(setup)
     k = min(steps, len(run.t))
     ref = sample_reference(setup.robot, setup.trajectory, run.t[:k])
@@ -88,7 +123,18 @@ def bench_case(config: str, preset: str, controller: str, *, steps: int = 3000,
                                                  refs[i]), setup.scenario.dt)
     args = [(float(run.t[i]), run.q[i].copy(), run.dq[i].copy(), states[i], refs[i])
             for i in range(k)]
-    step = _time_calls(ctrl.compute, args)
+    if compiled is None:
+        step = _time_calls(ctrl.compute, args)
+    else:  # timed inside C++: the call from Python is not part of a compiled step
+        fast = compiled[0]
+
+        def one(t: float, q: np.ndarray, dq: np.ndarray, state: Any, r: Any) -> float:
+            return fast.time_compute(q, dq, r.q_d, r.dq_d, r.ddq_d, r.p_d, r.R_d, r.dx_d,
+                                     r.ddx_d, 1) * 1e6
+
+        for a in args[:200]:
+            one(*a)
+        step = [one(*a) for a in args]
 
     model, data, fid = setup.model.model, setup.model.data, setup.model.frame_id
     lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -115,6 +161,7 @@ def bench_case(config: str, preset: str, controller: str, *, steps: int = 3000,
         "robot": setup.robot.name,
         "n": setup.robot.n,
         "controller": controller,
+        "path": path,
         "preset": preset,
         "step_us": round(step_us, 2),
         "step_us_p10": round(_percentile(step, 10), 2),
@@ -238,10 +285,11 @@ def machine() -> dict:
 
 
 def _table(rows: list[dict]) -> str:
-    head = ("robot", "n", "controller", "step µs (p10–p90)", "pinocchio µs", "ratio", "RTF")
+    head = ("robot", "n", "controller", "path", "step µs (p10–p90)", "pinocchio µs", "ratio",
+            "RTF")
     lines = [head]
     for r in rows:
-        lines.append((r["robot"], str(r["n"]), r["controller"],
+        lines.append((r["robot"], str(r["n"]), r["controller"], r["path"],
                       f"{r['step_us']:.1f} ({r['step_us_p10']:.1f}–{r['step_us_p90']:.1f})",
                       f"{r['pinocchio_us']:.1f}", f"{r['ratio']:.1f}",
                       f"{r['realtime_factor']:.1f}"))
@@ -293,8 +341,11 @@ def cmd_bench(args: argparse.Namespace) -> int:
         for c in ctrls:
             if args.json != "-":
                 print(f"bench: {robot} {c} ...", file=sys.stderr, flush=True)
-            rows.append(bench_case(config, preset, c, steps=args.steps,
-                                   duration=args.duration))
+            for path in ("python", "compiled"):
+                row = bench_case(config, preset, c, steps=args.steps, duration=args.duration,
+                                 path=path)
+                if row is not None:
+                    rows.append(row)
     discovery = [bench_discovery(names[r][1], names[r][2]) for r in robots]
     plant = [bench_plant(names[r][1], names[r][2], steps=args.steps) for r in robots]
     data: dict[str, Any] = {"machine": machine(), "cases": rows, "fuzzy": bench_fuzzy(),

@@ -84,24 +84,60 @@ def plant_core(model: Any, viscous: np.ndarray, coulomb: np.ndarray,
     core = load_core()
     if core is None:
         return None
-    kinds = [j.shortname() for j in model.joints][1:]
-    unsupported = sorted(set(kinds) - _SUPPORTED)
-    if unsupported or model.nq != model.nv:
+    if not supported(model):
         if core_mode() == "compiled":
+            kinds = [j.shortname() for j in model.joints][1:]
+            unsupported = sorted(set(kinds) - _SUPPORTED)
             raise ConfigError(f"{CORE_ENV}=compiled: the compiled core has no joint of type "
                               f"{', '.join(unsupported) or 'with nq != nv'}")
         return None
+    return core.PlantCore(model_spec(core, model), np.asarray(viscous, dtype=float),
+                          np.asarray(coulomb, dtype=float), float(coulomb_speed))
+
+
+def supported(model: Any) -> bool:
+    """Whether the core can rebuild this ``pinocchio.Model`` (revolute/prismatic joints)."""
+    kinds = [j.shortname() for j in model.joints][1:]
+    return not (set(kinds) - _SUPPORTED) and model.nq == model.nv
+
+
+def model_spec(core: ModuleType, model: Any) -> Any:
+    """The core's description of a Pinocchio model: joints, placements, inertias, armature."""
+    kinds = [j.shortname() for j in model.joints][1:]
     joints = list(model.joints)[1:]
     axes = [np.asarray(j.extract().axis, dtype=float) if k.endswith("Unaligned") else
             np.zeros(3) for j, k in zip(joints, kinds)]
     placements = list(model.jointPlacements)[1:]
     inertias = list(model.inertias)[1:]
-    return core.PlantCore(
+    return core.ModelSpec(
         kinds, [int(p) for p in list(model.parents)[1:]],
         [np.asarray(p.rotation, dtype=float) for p in placements],
         [np.asarray(p.translation, dtype=float) for p in placements], axes,
         [float(i.mass) for i in inertias], [np.asarray(i.lever, dtype=float) for i in inertias],
         [np.asarray(i.inertia, dtype=float) for i in inertias],
-        np.asarray(model.armature, dtype=float), np.asarray(model.gravity.linear, dtype=float),
-        np.asarray(viscous, dtype=float), np.asarray(coulomb, dtype=float),
-        float(coulomb_speed))
+        np.asarray(model.armature, dtype=float), np.asarray(model.gravity.linear, dtype=float))
+
+
+def arm_core(robot: Any) -> Any | None:
+    """The core's copy of a :class:`elregion.robot.Robot` (model, task frame, task space).
+
+    None when the core does not run (the Python path) or cannot rebuild the model.
+
+    Raises:
+        ConfigError: ``ELREGION_CORE=compiled`` and the core is missing or cannot rebuild it.
+    """
+    core = load_core()
+    if core is None:
+        return None
+    model = robot.model
+    if not supported(model):
+        if core_mode() == "compiled":
+            raise ConfigError(f"{CORE_ENV}=compiled: the compiled core cannot rebuild "
+                              f"{robot.name}'s joints")
+        return None
+    frame = model.frames[robot.frame_id]
+    return core.ArmCore(model_spec(core, model), int(frame.parentJoint),
+                        np.asarray(frame.placement.rotation, dtype=float),
+                        np.asarray(frame.placement.translation, dtype=float),
+                        np.asarray(robot._scaled_selection, dtype=float),
+                        robot.task.kind == "pose")

@@ -27,7 +27,8 @@ import numpy as np
 from elregion.assembly import Setup
 from elregion.config import scenario_to_dict
 from elregion.controllers.base import Channel
-from elregion.plants import Plant, make_plant
+from elregion.core import arm_core, load_core
+from elregion.plants import PinocchioPlant, Plant, make_plant
 from elregion.plants.base import rk4 as _rk4  # noqa: F401  (its old home, for callers of _rk4)
 from elregion.singularity import SingularityMeasure
 from elregion.trajectories import ReferenceSamples, sample_reference
@@ -168,9 +169,9 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     sc = setup.scenario
     robot, controller = setup.robot, setup.controller
     channel_info = dict(controller.channels)
-    n, dt = robot.n, sc.dt
-    steps = int(round(sc.duration / dt))
-    t = np.arange(steps + 1) * dt
+    n = robot.n
+    steps = int(round(sc.duration / sc.dt))
+    t = np.arange(steps + 1) * sc.dt
     ref: ReferenceSamples = sample_reference(robot, setup.trajectory, t)
     plant = sc.plant
     stepper = _plant_of(setup)
@@ -179,74 +180,13 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     rng = np.random.default_rng(sc.seed)
     noise_q = rng.normal(scale=plant.noise_q, size=(steps + 1, n)) if plant.noise_q else None
     noise_dq = rng.normal(scale=plant.noise_dq, size=(steps + 1, n)) if plant.noise_dq else None
-    measure = SingularityMeasure(robot, setup.report.measure)
     regions = setup.regions
-    nr = len(regions)
-    m = robot.task.dim
-
-    log_q = np.full((steps + 1, n), np.nan)
-    log_dq = np.full((steps + 1, n), np.nan)
-    log_x = np.full((steps + 1, m), np.nan)
-    log_p = np.full((steps + 1, 3), np.nan)
-    log_tau = np.full((steps + 1, n), np.nan)
-    log_cmd = np.full((steps + 1, n), np.nan)
-    log_g = np.full((steps + 1, n), np.nan)
-    log_s = np.full(steps + 1, np.nan)
-    pose = robot.task.kind == "pose"
-    log_rot = np.full(steps + 1, np.nan) if pose else None
-    log_rho = np.full((steps + 1, nr), np.nan)
-    log_excess = np.full((steps + 1, n), np.nan)
-    logs = {name: np.full((steps + 1, *ch.shape), np.nan) for name, ch in channel_info.items()}
-
-    neg_limit = -limit
-    q, v = setup.q0.copy(), setup.dq0.copy()
-    log_excess[0] = stepper.excess_of(q)
-    state = controller.initial_state()
-    delay = plant.delay
-    history: collections.deque = collections.deque([(q, v)] * delay, maxlen=delay + 1)
-    diverged, diverged_at = False, None
-    last = steps
     start = time.perf_counter()
-    for k in range(steps + 1):
-        tk = t[k]
-        if delay:  # the measurement of `delay` periods ago (the initial state before that)
-            history.append((q, v))
-            q_seen, v_seen = history[0]
-        else:
-            q_seen, v_seen = q, v
-        qm = q_seen if noise_q is None else q_seen + noise_q[k]
-        vm = v_seen if noise_dq is None else v_seen + noise_dq[k]
-        out = controller.compute(tk, qm, vm, state, ref.at(k))
-        tau = np.maximum(np.minimum(out.tau, limit), neg_limit)
-        # Log the plant's own state (what really happened), with what the controller decided.
-        # One kinematics pass gives the pose, the task coordinates and J for s(q).
-        kin = robot.update(q, v, dynamics=False, jacobian_dot=False)
-        log_q[k], log_dq[k], log_p[k], log_x[k] = q, v, kin.p, kin.x
-        log_tau[k], log_cmd[k] = tau, out.tau_raw
-        log_g[k] = robot.gravity(q)
-        log_s[k] = measure.of_jacobian(kin.J)
-        if log_rot is not None:
-            log_rot[k] = robot.orientation_error(kin.R, ref.R_d[k])
-        for i, region in enumerate(regions):
-            log_rho[k, i] = region.rho(q)
-        for name, value in out.log.items():
-            if name in logs:
-                logs[name][k] = value
-        # A sum is finite only if every term is: one check for torque and state.
-        if not math.isfinite(float(out.tau_raw.sum() + q.sum() + v.sum())):
-            diverged, diverged_at, last = True, float(tk), k
-            break
-        if progress is not None and k % 100 == 0:
-            progress(k, steps)
-        if k == steps:
-            break
-        q, v, log_excess[k + 1] = stepper.step(tk, q, v, tau)
-        state = controller.advance(state, out, dt)
-        speed = float(np.abs(v).max())
-        if not (math.isfinite(speed) and math.isfinite(float(q.sum()))) or speed > \
-                DIVERGENCE_SPEED:
-            diverged, diverged_at, last = True, float(t[k + 1]), k
-            break
+    logged = _compiled_loop(setup, stepper, steps, ref, noise_q, noise_dq)
+    if logged is None:
+        logged = _python_loop(setup, stepper, steps, ref, noise_q, noise_dq, progress)
+    log_q, log_dq, log_x, log_p, log_tau, log_cmd, log_g, log_s, log_rot, log_rho, log_excess, \
+        logs, diverged, diverged_at, last = logged
     wall = time.perf_counter() - start
     if progress is not None:
         progress(steps if not diverged else last, steps)
@@ -291,6 +231,125 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         engine=stepper.engine,
     )
 
+
+def _python_loop(setup: Setup, stepper: Plant, steps: int, ref: ReferenceSamples,
+                 noise_q: np.ndarray | None, noise_dq: np.ndarray | None,
+                 progress: Callable[[int, int], None] | None) -> tuple:
+    """The closed loop in Python: the reference every other path is compared against."""
+    sc, robot, controller = setup.scenario, setup.robot, setup.controller
+    n, dt, t, plant, limit = robot.n, sc.dt, ref.t, sc.plant, setup.torque_limit
+    channel_info = dict(controller.channels)
+    measure = SingularityMeasure(robot, setup.report.measure)
+    regions = setup.regions
+    nr = len(regions)
+    m = robot.task.dim
+
+    log_q = np.full((steps + 1, n), np.nan)
+    log_dq = np.full((steps + 1, n), np.nan)
+    log_x = np.full((steps + 1, m), np.nan)
+    log_p = np.full((steps + 1, 3), np.nan)
+    log_tau = np.full((steps + 1, n), np.nan)
+    log_cmd = np.full((steps + 1, n), np.nan)
+    log_g = np.full((steps + 1, n), np.nan)
+    log_s = np.full(steps + 1, np.nan)
+    pose = robot.task.kind == "pose"
+    log_rot = np.full(steps + 1, np.nan) if pose else None
+    log_rho = np.full((steps + 1, nr), np.nan)
+    log_excess = np.full((steps + 1, n), np.nan)
+    logs = {name: np.full((steps + 1, *ch.shape), np.nan) for name, ch in channel_info.items()}
+
+    neg_limit = -limit
+    q, v = setup.q0.copy(), setup.dq0.copy()
+    log_excess[0] = stepper.excess_of(q)
+    state = controller.initial_state()
+    delay = plant.delay
+    history: collections.deque = collections.deque([(q, v)] * delay, maxlen=delay + 1)
+    diverged, diverged_at = False, None
+    last = steps
+    for k in range(steps + 1):
+        tk = t[k]
+        if delay:  # the measurement of `delay` periods ago (the initial state before that)
+            history.append((q, v))
+            q_seen, v_seen = history[0]
+        else:
+            q_seen, v_seen = q, v
+        qm = q_seen if noise_q is None else q_seen + noise_q[k]
+        vm = v_seen if noise_dq is None else v_seen + noise_dq[k]
+        out = controller.compute(tk, qm, vm, state, ref.at(k))
+        tau = np.maximum(np.minimum(out.tau, limit), neg_limit)
+        # Log the plant's own state (what really happened), with what the controller decided.
+        # One kinematics pass gives the pose, the task coordinates and J for s(q).
+        kin = robot.update(q, v, dynamics=False, jacobian_dot=False)
+        log_q[k], log_dq[k], log_p[k], log_x[k] = q, v, kin.p, kin.x
+        log_tau[k], log_cmd[k] = tau, out.tau_raw
+        log_g[k] = robot.gravity(q)
+        log_s[k] = measure.of_jacobian(kin.J)
+        if log_rot is not None:
+            log_rot[k] = robot.orientation_error(kin.R, ref.R_d[k])
+        for i, region in enumerate(regions):
+            log_rho[k, i] = region.rho(q)
+        for name, value in out.log.items():
+            if name in logs:
+                logs[name][k] = value
+        # A sum is finite only if every term is: one check for torque and state.
+        if not math.isfinite(float(out.tau_raw.sum() + q.sum() + v.sum())):
+            diverged, diverged_at, last = True, float(tk), k
+            break
+        if progress is not None and k % 100 == 0:
+            progress(k, steps)
+        if k == steps:
+            break
+        q, v, log_excess[k + 1] = stepper.step(tk, q, v, tau)
+        state = controller.advance(state, out, dt)
+        speed = float(np.abs(v).max())
+        if not (math.isfinite(speed) and math.isfinite(float(q.sum()))) or speed > \
+                DIVERGENCE_SPEED:
+            diverged, diverged_at, last = True, float(t[k + 1]), k
+            break
+    return (log_q, log_dq, log_x, log_p, log_tau, log_cmd, log_g, log_s, log_rot, log_rho,
+            log_excess, logs, diverged, diverged_at, last)
+
+
+def _compiled_loop(setup: Setup, stepper: Plant, steps: int, ref: ReferenceSamples,
+                   noise_q: np.ndarray | None, noise_dq: np.ndarray | None) -> tuple | None:
+    """The closed loop run in the compiled core (src/loop.cpp), or None if it cannot run there.
+
+    None when the controller or the plant has no compiled counterpart (:mod:`elregion.core`).
+    It computes what :func:`_python_loop` computes, operation for operation (the tests hold
+    both to 1e-9), with the GIL released; the regions' ρ is then taken from the logged states.
+    """
+    compiled = setup.controller.compiled()
+    if compiled is None or not isinstance(stepper, PinocchioPlant) or stepper.core is None:
+        return None
+    arm = arm_core(setup.robot)
+    core = load_core()
+    if arm is None or core is None:
+        return None
+    controller_core, names = compiled
+    sc, robot, n = setup.scenario, setup.robot, setup.robot.n
+    window = stepper.window
+    empty = np.zeros((0, n))
+    out = core.run(
+        controller_core, stepper.core, arm, sc.dt, steps, stepper.substeps, sc.plant.delay,
+        setup.q0, setup.dq0, setup.torque_limit, setup.controller.torque_limit,
+        stepper.lower, stepper.upper, stepper.joint_limits, stepper.tau_ext,
+        None if window is None else (float(window[0]), float(window[1])),
+        empty if noise_q is None else noise_q, empty if noise_dq is None else noise_dq,
+        ref.q_d, ref.dq_d, ref.ddq_d, ref.p_d, ref.R_d.reshape(len(ref.t), 9), ref.dx_d,
+        ref.ddx_d, SingularityMeasure(robot, setup.report.measure).kind, DIVERGENCE_SPEED)
+    logs = {name: out["channels"][:, i] for i, name in enumerate(names)}
+    for name, ch in setup.controller.channels.items():
+        logs.setdefault(name, np.full((steps + 1, *ch.shape), np.nan))
+    rot = out["rot"] if robot.task.kind == "pose" else None
+    last = int(out["last"])
+    regions = setup.regions
+    rho = np.full((steps + 1, len(regions)), np.nan)
+    for k in range(last + 1):  # the regions stay Python: ρ from the logged states
+        for i, region in enumerate(regions):
+            rho[k, i] = region.rho(out["q"][k])
+    return (out["q"], out["dq"], out["x"], out["p"], out["tau"], out["tau_cmd"], out["gravity"],
+            out["s"], rot, rho, out["excess"], logs, bool(out["diverged"]),
+            float(out["diverged_at"]) if out["diverged"] else None, last)
 
 
 def _plant_of(setup: Setup) -> Plant:

@@ -110,3 +110,118 @@ def test_a_missing_extension_is_one_notice_then_python(monkeypatch, capsys) -> N
     monkeypatch.setenv(core.CORE_ENV, "compiled")
     with pytest.raises(ConfigError, match="cannot be imported"):
         core.load_core()
+
+
+# --------------------------------------------------------------------------- the baselines' loop
+def _bundled_presets() -> list[tuple[str, str]]:
+    from elregion.config import bundled_configs
+    from elregion.yaml_reader import read_yaml
+
+    out = []
+    for name, path in sorted(bundled_configs().items()):
+        presets = read_yaml(path).get("presets") or {}
+        out += [(name, preset) for preset in presets]
+    return out
+
+
+def _both_paths(sc, preset, monkeypatch):
+    """The same setup run on the compiled loop and on the Python loop."""
+    monkeypatch.setenv(core.CORE_ENV, "compiled")
+    setup = build(sc, preset)
+    assert setup.controller.compiled() is not None
+    compiled = simulate(setup)
+    monkeypatch.setenv(core.CORE_ENV, "python")
+    assert setup.controller.compiled() is None
+    python = simulate(dataclasses.replace(setup, plant=None))
+    return python, compiled
+
+
+def _same_run(a, b, *, atol: float = 1e-9) -> None:
+    assert a.diverged == b.diverged and a.diverged_at == b.diverged_at
+    assert a.t.shape == b.t.shape
+    for name in ("q", "dq", "x", "p", "tau", "tau_cmd", "gravity", "s", "rho",
+                 "joint_limit_excess"):
+        np.testing.assert_allclose(getattr(b, name), getattr(a, name), rtol=1e-9, atol=atol,
+                                   err_msg=name)
+    if a.orientation_error is not None:
+        np.testing.assert_allclose(b.orientation_error, a.orientation_error, rtol=1e-9,
+                                   atol=atol)
+    assert set(a.channels) == set(b.channels)
+    for name, values in a.channels.items():
+        np.testing.assert_allclose(b.channels[name], values, rtol=1e-9, atol=atol, err_msg=name)
+    ma, mb = a.metrics(), b.metrics()
+    assert set(ma) == set(mb)
+    for key, value in ma.items():
+        if isinstance(value, float) and np.isfinite(value):
+            assert mb[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+        else:
+            assert mb[key] == value, key
+
+
+@pytest.mark.parametrize("config, preset", _bundled_presets())
+@pytest.mark.parametrize("controller", ["dls", "transpose"])
+def test_every_preset_runs_the_same_on_the_compiled_loop(config, preset, controller,
+                                                         monkeypatch) -> None:
+    sc, _ = load_scenario(config, preset)
+    sc = apply_overrides(sc, {"controller": controller, "duration": 0.25,
+                              "singularities.samples": 24})
+    _same_run(*_both_paths(sc, preset, monkeypatch))
+
+
+@pytest.mark.parametrize("config, preset", [("ur5", "stretch"), ("panda", "reach")])
+def test_pinv_runs_the_same_on_the_compiled_loop(config, preset, monkeypatch) -> None:
+    sc, _ = load_scenario(config, preset)
+    sc = apply_overrides(sc, {"controller": "pinv", "duration": 0.25,
+                              "singularities.samples": 24})
+    _same_run(*_both_paths(sc, preset, monkeypatch))
+
+
+def test_delay_noise_disturbance_and_stops_run_the_same(monkeypatch) -> None:
+    sc, _ = load_scenario("exo2dof", "default")
+    sc = apply_overrides(sc, {"controller": "transpose", "duration": 0.6, "plant.delay": 2,
+                              "plant.substeps": 2, "plant.tau_ext": [60.0, -40.0],
+                              "plant.tau_ext_window": [0.1, 0.5], "plant.noise_q": 1e-3})
+    python, compiled = _both_paths(sc, "default", monkeypatch)
+    assert float(np.max(python.joint_limit_excess)) > 0.0  # the stops acted
+    _same_run(python, compiled)
+
+
+def test_a_diverging_run_stops_at_the_same_sample(monkeypatch) -> None:
+    sc, _ = load_scenario("exo2dof", "default")
+    sc = apply_overrides(sc, {"controller": "dls", "duration": 0.5, "dls.kp": 1e5, "dls.kd": 0.0,
+                              "plant.torque_limit": 1e30})
+    python, compiled = _both_paths(sc, "default", monkeypatch)
+    assert python.diverged and compiled.diverged
+    assert compiled.diverged_at == python.diverged_at and len(compiled.t) == len(python.t)
+    calm = len(python.t) // 2  # before the state runs away (rounding then grows with it)
+    assert calm > 50
+    np.testing.assert_allclose(compiled.q[:calm], python.q[:calm], rtol=0, atol=1e-9)
+
+
+def test_a_subclass_that_overrides_compute_runs_in_python(monkeypatch) -> None:
+    from elregion.controllers.dls import InverseJacobianControl
+
+    class Mine(InverseJacobianControl):
+        def compute(self, t, q, dq, state=None, ref=None):
+            return super().compute(t, q, dq, state, ref)
+
+    sc, _ = load_scenario("exo2dof", "default")
+    sc = apply_overrides(sc, {"controller": "dls"})
+    monkeypatch.setenv(core.CORE_ENV, "compiled")
+    setup = build(sc, "default")
+    mine = Mine(setup.model, setup.scenario.dls, damped=True)
+    assert setup.controller.compiled() is not None and mine.compiled() is None
+
+
+def test_the_arm_terms_are_the_python_terms(robot, monkeypatch, rng) -> None:
+    monkeypatch.setenv(core.CORE_ENV, "compiled")
+    arm = core.arm_core(robot)
+    for _ in range(5):
+        q = rng.uniform(robot.sample_lower, robot.sample_upper)
+        dq = rng.normal(size=robot.n)
+        terms, got = robot.update(q, dq), arm.terms(q, dq)
+        for name in ("p", "R", "x", "J", "dJ", "M", "C", "G"):
+            want = getattr(terms, name)
+            np.testing.assert_allclose(got[name], want, rtol=1e-12,
+                                       atol=1e-12 * max(1.0, float(np.abs(want).max())),
+                                       err_msg=name)

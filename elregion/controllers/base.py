@@ -136,6 +136,17 @@ class Controller(ABC):
         """The state after the sample ``out`` was computed from, ``dt`` [s] later."""
         return state
 
+    def compiled(self) -> tuple[Any, tuple[str, ...]] | None:
+        """This controller in the compiled core, and the channels it logs there, or None.
+
+        None: the simulator runs :meth:`compute` in its Python loop. The names are those of the
+        channels the core logs, in its order.
+
+        A controller the core implements (:mod:`elregion.core`) returns its core object; any
+        other, and a subclass that overrides :meth:`compute`, returns None.
+        """
+        return None
+
     # -------------------------------------------------------------- helpers for subclasses
     def set_trajectory(self, trajectory: JointTrajectory) -> None:
         """The trajectory to track; forgets the state :meth:`step` kept."""

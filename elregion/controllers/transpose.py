@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from elregion.controllers.base import Controller, Output
+from elregion.core import arm_core, load_core
 from elregion.params import TransposeParams
 from elregion.robot import Robot
 from elregion.trajectories import Reference
@@ -35,6 +36,18 @@ class TransposeControl(Controller):
                  torque_limit: np.ndarray | None = None) -> None:
         super().__init__(model, torque_limit)
         self.p = params
+
+    def compiled(self) -> tuple[Any, tuple[str, ...]] | None:
+        """The same law in the compiled core (src/controllers.cpp), or None."""
+        if type(self).compute is not TransposeControl.compute:
+            return None
+        arm = arm_core(self.model)
+        if arm is None:
+            return None
+        core = load_core()
+        assert core is not None  # arm_core found it
+        p = self.p
+        return core.TransposeCore(arm, p.kp, p.kd, p.joint_damping), ()
 
     def compute(self, t: float, q: np.ndarray, dq: np.ndarray, state: Any = None,
                 ref: Reference | None = None) -> Output:

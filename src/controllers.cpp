@@ -1,0 +1,108 @@
+// The stateless baselines of the core, as elregion/controllers/dls.py and transpose.py compute
+// them, operation for operation.
+#include "core.hpp"
+
+#include <Eigen/SVD>
+
+#include <cmath>
+
+namespace elcore {
+
+Vec singular_values(const Mat& J) {
+  Eigen::JacobiSVD<Mat> svd(J);
+  return svd.singularValues();  // in decreasing order, as numpy's
+}
+
+double measure_of(const std::string& kind, const Mat& J) {
+  if (J.rows() == 2) {  // the closed forms of SingularityMeasure.of_jacobian
+    if (kind == "abs_det" && J.cols() == 2) return std::abs(J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0));
+    const Mat JJt = J * J.transpose();
+    const double a = JJt(0, 0), b = JJt(0, 1), c = JJt(1, 1);
+    const double half = 0.5 * (a - c);
+    const double root = std::sqrt(half * half + b * b);
+    const double lo = std::max(0.5 * (a + c) - root, 0.0), hi = 0.5 * (a + c) + root;
+    return kind == "sigma_min" ? std::sqrt(lo) : std::sqrt(lo * hi);
+  }
+  const Vec sv = singular_values(J);
+  if (kind == "sigma_min") return sv[sv.size() - 1];
+  return sv.prod();
+}
+
+namespace {
+
+// numpy.linalg.pinv: V diag(1/σ) Uᵀ, σ ≤ 1e-15 σ_max dropped.
+Mat pseudo_inverse(const Mat& A) {
+  Eigen::JacobiSVD<Mat> svd(A, Eigen::ComputeThinU | Eigen::ComputeThinV);
+  const Vec& s = svd.singularValues();
+  const double cutoff = 1e-15 * (s.size() ? s[0] : 0.0);
+  Vec inv = Vec::Zero(s.size());
+  for (Eigen::Index i = 0; i < s.size(); ++i)
+    if (s[i] > cutoff) inv[i] = 1.0 / s[i];
+  return svd.matrixV() * inv.asDiagonal() * svd.matrixU().transpose();
+}
+
+}  // namespace
+
+InverseJacobianCore::InverseJacobianCore(std::shared_ptr<ArmCore> arm, double kp, double kd,
+                                         double sigma_threshold, double lambda_max,
+                                         double posture_gain, double joint_damping, bool damped)
+    : ControlCore(std::move(arm)), kp_(kp), kd_(kd), sigma_threshold_(sigma_threshold),
+      lambda_max_(lambda_max), posture_gain_(posture_gain), joint_damping_(joint_damping),
+      damped_(damped) {}
+
+void InverseJacobianCore::compute(const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
+                                  double* log) {
+  ArmCore& a = *arm_;
+  a.kinematics_dot(q, dq);
+  a.dynamics(q, dq);
+  const Mat& J = a.J;
+  const Eigen::Index m = J.rows(), n = J.cols();
+  const Vec dx = a.task_error(ref.p_d, ref.R_d);
+  const Vec ddx = J * dq - ref.dx_d;
+  const Vec a_x = ((ref.ddx_d - kd_ * ddx) - kp_ * dx) - a.dJ * dq;
+  const Vec sv = singular_values(J);
+  const double sigma_min = sv[sv.size() - 1];
+  double lam2 = 0.0;
+  if (damped_ && sigma_min < sigma_threshold_) {
+    const double r = sigma_min / sigma_threshold_;
+    lam2 = lambda_max_ * lambda_max_ * (1.0 - r * r);
+  }
+  Mat J_inv;
+  if (damped_) {
+    const Mat JJt = J * J.transpose() + lam2 * Mat::Identity(m, m);
+    J_inv = J.transpose() * JJt.partialPivLu().inverse();
+  } else if (m == n) {
+    Eigen::PartialPivLU<Mat> lu(J);
+    bool singular = false;  // numpy.linalg.inv raises on an exact zero pivot: pinv then
+    for (Eigen::Index i = 0; i < n; ++i) singular = singular || lu.matrixLU()(i, i) == 0.0;
+    J_inv = singular ? pseudo_inverse(J) : Mat(lu.inverse());
+  } else {
+    J_inv = pseudo_inverse(J);
+  }
+  Vec ddq = J_inv * a_x;
+  if (n > m) {
+    const Mat N = Mat::Identity(n, n) - J_inv * J;
+    const Vec posture = (ref.ddq_d - posture_gain_ * (q - ref.q_d)) -
+                        joint_damping_ * (dq - ref.dq_d);
+    ddq += N * posture;
+  }
+  tau_raw = (a.M * ddq + a.C * dq) + a.G;
+  log[0] = sigma_min;
+  log[1] = std::sqrt(lam2);
+}
+
+TransposeCore::TransposeCore(std::shared_ptr<ArmCore> arm, double kp, double kd,
+                             double joint_damping)
+    : ControlCore(std::move(arm)), kp_(kp), kd_(kd), joint_damping_(joint_damping) {}
+
+void TransposeCore::compute(const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
+                            double*) {
+  ArmCore& a = *arm_;
+  a.kinematics(q);
+  const Vec dx = a.task_error(ref.p_d, ref.R_d);
+  const Vec ddx = a.J * dq - ref.dx_d;
+  const Vec force = -kp_ * dx - kd_ * ddx;
+  tau_raw = (a.J.transpose() * force + a.gravity(q)) - joint_damping_ * dq;
+}
+
+}  // namespace elcore

@@ -1,0 +1,234 @@
+// The Python bindings of elregion._core (see elregion/core.py for what runs where).
+#include "core.hpp"
+
+#include <nanobind/nanobind.h>
+#include <nanobind/eigen/dense.h>
+#include <nanobind/stl/optional.h>
+#include <nanobind/stl/pair.h>
+#include <nanobind/stl/shared_ptr.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+#include <chrono>
+#include <optional>
+#include <utility>
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using namespace elcore;
+
+namespace {
+
+ModelSpec make_spec(std::vector<std::string> kinds, std::vector<int> parents,
+                    std::vector<Mat3> rotations, std::vector<Vec3> translations,
+                    std::vector<Vec3> axes, std::vector<double> masses, std::vector<Vec3> levers,
+                    std::vector<Mat3> inertias, Vec armature, Vec3 gravity) {
+  return ModelSpec{std::move(kinds),   std::move(parents), std::move(rotations),
+                   std::move(translations), std::move(axes), std::move(masses),
+                   std::move(levers),  std::move(inertias), std::move(armature), gravity};
+}
+
+struct RefArrays {  // one sample of the reference, owned (for calls from Python)
+  Vec q_d, dq_d, ddq_d;
+  Vec3 p_d;
+  Eigen::Matrix<double, 3, 3, Eigen::RowMajor> R_d;
+  Vec dx_d, ddx_d;
+  Reference view() const {
+    return Reference{Eigen::Map<const Vec>(q_d.data(), q_d.size()),
+                     Eigen::Map<const Vec>(dq_d.data(), dq_d.size()),
+                     Eigen::Map<const Vec>(ddq_d.data(), ddq_d.size()),
+                     Eigen::Map<const Vec3>(p_d.data()),
+                     Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(R_d.data()),
+                     Eigen::Map<const Vec>(dx_d.data(), dx_d.size()),
+                     Eigen::Map<const Vec>(ddx_d.data(), ddx_d.size())};
+  }
+};
+
+RefArrays ref_of(const Vec& q_d, const Vec& dq_d, const Vec& ddq_d, const Vec3& p_d,
+                 const Mat3& R_d, const Vec& dx_d, const Vec& ddx_d, const ControlCore& c,
+                 Eigen::Index n) {
+  const Eigen::Index m = const_cast<ControlCore&>(c).arm().m();
+  if (q_d.size() != n || dq_d.size() != n || ddq_d.size() != n || dx_d.size() != m ||
+      ddx_d.size() != m)
+    throw std::invalid_argument("the reference needs n joint and m task values");
+  return RefArrays{q_d, dq_d, ddq_d, p_d, R_d, dx_d, ddx_d};
+}
+
+}  // namespace
+
+NB_MODULE(_core, m) {
+  m.doc() = "elregion's compiled core: plant step, baseline controllers, closed loop "
+            "(see elregion/core.py)";
+
+  nb::class_<ModelSpec>(m, "ModelSpec")
+      .def(nb::new_(&make_spec), "kinds"_a, "parents"_a, "rotations"_a, "translations"_a,
+           "axes"_a, "masses"_a, "levers"_a, "inertias"_a, "armature"_a, "gravity"_a);
+
+  nb::class_<PlantCore>(m, "PlantCore")
+      .def(nb::init<const ModelSpec&, const Vec&, const Vec&, double>(), "spec"_a, "viscous"_a,
+           "coulomb"_a, "coulomb_speed"_a)
+      .def_prop_ro("nv", &PlantCore::nv)
+      .def("acceleration",
+           [](PlantCore& p, const Vec& q, const Vec& v, const Vec& tau) {
+             if (q.size() != p.nv() || v.size() != p.nv() || tau.size() != p.nv())
+               throw std::invalid_argument("q, v and tau need one value per joint");
+             return p.acceleration(q, v, tau);
+           },
+           "q"_a, "v"_a, "tau"_a)
+      .def("rk4",
+           [](PlantCore& p, Vec q, Vec v, const Vec& tau, double h) {
+             if (q.size() != p.nv() || v.size() != p.nv() || tau.size() != p.nv())
+               throw std::invalid_argument("q, v and tau need one value per joint");
+             p.rk4(q, v, tau, h);
+             return std::make_pair(std::move(q), std::move(v));
+           },
+           "q"_a, "v"_a, "tau"_a, "h"_a)
+      .def("mass_matrix", &PlantCore::mass_matrix, "q"_a);
+
+  nb::class_<ArmCore>(m, "ArmCore")
+      .def(nb::init<const ModelSpec&, int, const Mat3&, const Vec3&, const Mat&, bool>(),
+           "spec"_a, "frame_parent"_a, "frame_rotation"_a, "frame_translation"_a,
+           "selection"_a, "pose"_a)
+      .def_prop_ro("n", &ArmCore::n)
+      .def_prop_ro("m", &ArmCore::m)
+      .def("terms",
+           [](ArmCore& a, const Vec& q, const Vec& dq) {
+             if (q.size() != a.n() || dq.size() != a.n())
+               throw std::invalid_argument("q and dq need one value per joint");
+             a.kinematics_dot(q, dq);
+             a.dynamics(q, dq);
+             nb::dict d;
+             d["p"] = Vec(a.p);
+             d["R"] = Mat(a.R);
+             d["x"] = a.coordinates();
+             d["J"] = a.J;
+             d["dJ"] = a.dJ;
+             d["M"] = a.M;
+             d["C"] = a.C;
+             d["G"] = a.G;
+             return d;
+           },
+           "q"_a, "dq"_a, "p, R, x, J, J̇, M, C, G at (q, dq), as Robot.update")
+      .def("task_error",
+           [](ArmCore& a, const Vec& q, const Vec3& p_d, const Mat3& R_d) {
+             a.kinematics(q);
+             return a.task_error(p_d, R_d);
+           },
+           "q"_a, "p_d"_a, "R_d"_a);
+
+  nb::class_<ControlCore>(m, "ControlCore")
+      .def_prop_ro("channels", &ControlCore::channels)
+      .def("compute",
+           [](ControlCore& c, const Vec& q, const Vec& dq, const Vec& q_d, const Vec& dq_d,
+              const Vec& ddq_d, const Vec3& p_d, const Mat3& R_d, const Vec& dx_d,
+              const Vec& ddx_d) {
+             const Eigen::Index n = c.arm().n();
+             if (q.size() != n || dq.size() != n)
+               throw std::invalid_argument("q and dq need one value per joint");
+             const RefArrays r = ref_of(q_d, dq_d, ddq_d, p_d, R_d, dx_d, ddx_d, c, n);
+             Vec tau(n), log(std::max(c.channels(), 1));
+             c.compute(q, dq, r.view(), tau, log.data());
+             return std::make_pair(std::move(tau), Vec(log.head(c.channels())));
+           },
+           "q"_a, "dq"_a, "q_d"_a, "dq_d"_a, "ddq_d"_a, "p_d"_a, "R_d"_a, "dx_d"_a, "ddx_d"_a,
+           "(tau_raw, channel values) at a measured state and one reference sample")
+      .def("time_compute",
+           [](ControlCore& c, const Vec& q, const Vec& dq, const Vec& q_d, const Vec& dq_d,
+              const Vec& ddq_d, const Vec3& p_d, const Mat3& R_d, const Vec& dx_d,
+              const Vec& ddx_d, int repeats) {
+             const Eigen::Index n = c.arm().n();
+             if (q.size() != n || dq.size() != n || repeats < 1)
+               throw std::invalid_argument("q, dq: one value per joint; repeats ≥ 1");
+             const RefArrays r = ref_of(q_d, dq_d, ddq_d, p_d, R_d, dx_d, ddx_d, c, n);
+             Vec tau(n), log(std::max(c.channels(), 1));
+             nb::gil_scoped_release release;
+             const auto start = std::chrono::steady_clock::now();
+             for (int i = 0; i < repeats; ++i) c.compute(q, dq, r.view(), tau, log.data());
+             const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
+             return took.count() / repeats;
+           },
+           "q"_a, "dq"_a, "q_d"_a, "dq_d"_a, "ddq_d"_a, "p_d"_a, "R_d"_a, "dx_d"_a, "ddx_d"_a,
+           "repeats"_a, "seconds per compute call, inside C++ (no Python call in the timing)");
+
+  nb::class_<InverseJacobianCore, ControlCore>(m, "InverseJacobianCore")
+      .def(nb::init<std::shared_ptr<ArmCore>, double, double, double, double, double, double,
+                    bool>(),
+           "arm"_a, "kp"_a, "kd"_a, "sigma_threshold"_a, "lambda_max"_a, "posture_gain"_a,
+           "joint_damping"_a, "damped"_a);
+  nb::class_<TransposeCore, ControlCore>(m, "TransposeCore")
+      .def(nb::init<std::shared_ptr<ArmCore>, double, double, double>(), "arm"_a, "kp"_a,
+           "kd"_a, "joint_damping"_a);
+
+  m.def("run",
+        [](ControlCore& controller, PlantCore& plant, ArmCore& arm, double dt, int steps,
+           int substeps, int delay, Vec q0, Vec dq0, Vec torque_limit, Vec controller_limit,
+           Vec lower, Vec upper, bool joint_limits, Vec tau_ext,
+           std::optional<std::pair<double, double>> window, RowMat noise_q, RowMat noise_dq,
+           RowMat q_d, RowMat dq_d, RowMat ddq_d, RowMat p_d, RowMat R_d, RowMat dx_d,
+           RowMat ddx_d, std::string measure, double divergence_speed) {
+          if (steps < 0 || substeps < 1 || delay < 0 || !(dt > 0))
+            throw std::invalid_argument("steps ≥ 0, substeps ≥ 1, delay ≥ 0, dt > 0");
+          const Eigen::Index n = q0.size();
+          if (dq0.size() != n || torque_limit.size() != n || controller_limit.size() != n ||
+              lower.size() != n || upper.size() != n || tau_ext.size() != n)
+            throw std::invalid_argument("every per-joint vector needs n values");
+          LoopSpec s;
+          s.dt = dt;
+          s.steps = steps;
+          s.substeps = substeps;
+          s.delay = delay;
+          s.q0 = std::move(q0);
+          s.dq0 = std::move(dq0);
+          s.torque_limit = std::move(torque_limit);
+          s.controller_limit = std::move(controller_limit);
+          s.lower = std::move(lower);
+          s.upper = std::move(upper);
+          s.joint_limits = joint_limits;
+          s.tau_ext = std::move(tau_ext);
+          s.has_window = window.has_value();
+          if (window) {
+            s.window_start = window->first;
+            s.window_end = window->second;
+          }
+          s.noise_q = std::move(noise_q);
+          s.noise_dq = std::move(noise_dq);
+          s.q_d = std::move(q_d);
+          s.dq_d = std::move(dq_d);
+          s.ddq_d = std::move(ddq_d);
+          s.p_d = std::move(p_d);
+          s.R_d = std::move(R_d);
+          s.dx_d = std::move(dx_d);
+          s.ddx_d = std::move(ddx_d);
+          s.measure = std::move(measure);
+          s.divergence_speed = divergence_speed;
+          LoopLog log;
+          {
+            nb::gil_scoped_release release;
+            log = run_loop(s, controller, plant, arm);
+          }
+          nb::dict d;
+          d["q"] = std::move(log.q);
+          d["dq"] = std::move(log.dq);
+          d["x"] = std::move(log.x);
+          d["p"] = std::move(log.p);
+          d["tau"] = std::move(log.tau);
+          d["tau_cmd"] = std::move(log.tau_cmd);
+          d["gravity"] = std::move(log.gravity);
+          d["excess"] = std::move(log.excess);
+          d["channels"] = std::move(log.channels);
+          d["s"] = std::move(log.s);
+          d["rot"] = std::move(log.rot);
+          d["diverged"] = log.diverged;
+          d["diverged_at"] = log.diverged_at;
+          d["last"] = log.last;
+          return d;
+        },
+        "controller"_a, "plant"_a, "arm"_a, "dt"_a, "steps"_a, "substeps"_a, "delay"_a, "q0"_a,
+        "dq0"_a, "torque_limit"_a, "controller_limit"_a, "lower"_a, "upper"_a,
+        "joint_limits"_a, "tau_ext"_a, "window"_a, "noise_q"_a, "noise_dq"_a, "q_d"_a,
+        "dq_d"_a, "ddq_d"_a, "p_d"_a, "R_d"_a, "dx_d"_a, "ddx_d"_a, "measure"_a,
+        "divergence_speed"_a,
+        "The closed loop of elregion.sim.simulate, the GIL released; returns the logs");
+  m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+}
