@@ -337,8 +337,14 @@ def _compiled_loop(setup: Setup, stepper: Plant, steps: int, ref: ReferenceSampl
         empty if noise_q is None else noise_q, empty if noise_dq is None else noise_dq,
         ref.q_d, ref.dq_d, ref.ddq_d, ref.p_d, ref.R_d.reshape(len(ref.t), 9), ref.dx_d,
         ref.ddx_d, SingularityMeasure(robot, setup.report.measure).kind, DIVERGENCE_SPEED)
-    logs = {name: out["channels"][:, i] for i, name in enumerate(names)}
-    for name, ch in setup.controller.channels.items():
+    info = setup.controller.channels
+    logs, column = {}, 0
+    for name in names:  # the core's columns, channel after channel, each flattened
+        shape = info[name].shape
+        size = int(np.prod(shape))
+        logs[name] = out["channels"][:, column:column + size].reshape(steps + 1, *shape)
+        column += size
+    for name, ch in info.items():
         logs.setdefault(name, np.full((steps + 1, *ch.shape), np.nan))
     rot = out["rot"] if robot.task.kind == "pose" else None
     last = int(out["last"])

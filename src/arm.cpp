@@ -2,6 +2,7 @@
 // task error, the same Pinocchio calls in the same order.
 #include "core.hpp"
 
+#include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -64,6 +65,10 @@ void ArmCore::dynamics(const Vec& q, const Vec& dq) {
 }
 
 Vec ArmCore::gravity(const Vec& q) { return pin::computeGeneralizedGravity(model_, data_, q); }
+
+Vec ArmCore::forward_dynamics(const Vec& q, const Vec& dq, const Vec& tau) {
+  return pin::aba(model_, data_, q, dq, tau, pin::Convention::LOCAL);
+}
 
 Vec ArmCore::coordinates() const {
   if (!pose_) return selection_.leftCols<3>() * p;

@@ -50,8 +50,8 @@ InverseJacobianCore::InverseJacobianCore(std::shared_ptr<ArmCore> arm, double kp
       lambda_max_(lambda_max), posture_gain_(posture_gain), joint_damping_(joint_damping),
       damped_(damped) {}
 
-void InverseJacobianCore::compute(const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
-                                  double* log) {
+void InverseJacobianCore::compute(double, const Vec& q, const Vec& dq, const Reference& ref,
+                                  Vec& tau_raw, double* log) {
   ArmCore& a = *arm_;
   a.kinematics_dot(q, dq);
   a.dynamics(q, dq);
@@ -95,8 +95,8 @@ TransposeCore::TransposeCore(std::shared_ptr<ArmCore> arm, double kp, double kd,
                              double joint_damping)
     : ControlCore(std::move(arm)), kp_(kp), kd_(kd), joint_damping_(joint_damping) {}
 
-void TransposeCore::compute(const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
-                            double*) {
+void TransposeCore::compute(double, const Vec& q, const Vec& dq, const Reference& ref,
+                            Vec& tau_raw, double*) {
   ArmCore& a = *arm_;
   a.kinematics(q);
   const Vec dx = a.task_error(ref.p_d, ref.R_d);

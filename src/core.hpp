@@ -81,6 +81,7 @@ class ArmCore {
   // M (both triangles), C and G at (q, dq) (the dynamics part of Robot.update).
   void dynamics(const Vec& q, const Vec& dq);
   Vec gravity(const Vec& q);
+  Vec forward_dynamics(const Vec& q, const Vec& dq, const Vec& tau);  // Robot.forward_dynamics
 
   // Robot._coordinates and Robot.task_error at the last kinematics pass.
   Vec coordinates() const;
@@ -109,13 +110,18 @@ struct Reference {
   Eigen::Map<const Vec> dx_d, ddx_d;
 };
 
-// A stateless controller of the core: tau_raw and its logged channels at a measured sample.
+// A controller of the core: tau_raw and its logged channels at a measured sample. A controller
+// with memory keeps it inside (the Python contract's explicit state, here as members):
+// compute() reads it and remembers what the sample decided, advance() alone moves it on, and
+// reset() returns it to the initial state.
 class ControlCore {
  public:
   virtual ~ControlCore() = default;
   virtual int channels() const = 0;
-  virtual void compute(const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
-                       double* log) = 0;
+  virtual void compute(double t, const Vec& q, const Vec& dq, const Reference& ref,
+                       Vec& tau_raw, double* log) = 0;
+  virtual void advance(double /*dt*/) {}
+  virtual void reset() {}
   ArmCore& arm() { return *arm_; }
 
  protected:
@@ -130,7 +136,7 @@ class InverseJacobianCore : public ControlCore {
   InverseJacobianCore(std::shared_ptr<ArmCore> arm, double kp, double kd, double sigma_threshold,
                       double lambda_max, double posture_gain, double joint_damping, bool damped);
   int channels() const override { return 2; }
-  void compute(const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
+  void compute(double t, const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
                double* log) override;
 
  private:
@@ -143,7 +149,7 @@ class TransposeCore : public ControlCore {
  public:
   TransposeCore(std::shared_ptr<ArmCore> arm, double kp, double kd, double joint_damping);
   int channels() const override { return 0; }
-  void compute(const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
+  void compute(double t, const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
                double* log) override;
 
  private:

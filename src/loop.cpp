@@ -115,6 +115,7 @@ LoopLog run_loop(const LoopSpec& s, ControlCore& controller, PlantCore& plant, A
   Vec chan(std::max(controller.channels(), 1));
   log.excess.row(0) = excess_of(q).transpose();
   log.last = steps;
+  controller.reset();
   for (int k = 0; k <= steps; ++k) {
     const double tk = k * s.dt;
     log.q.row(k) = q.transpose();
@@ -133,7 +134,7 @@ LoopLog run_loop(const LoopSpec& s, ControlCore& controller, PlantCore& plant, A
         Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(s.R_d.row(k).data()),
         Eigen::Map<const Vec>(s.dx_d.row(k).data(), controller.arm().m()),
         Eigen::Map<const Vec>(s.ddx_d.row(k).data(), controller.arm().m())};
-    controller.compute(qm, vm, ref, tau_raw, chan.data());
+    controller.compute(tk, qm, vm, ref, tau_raw, chan.data());
     // The controller's saturation (Controller.saturate), then the simulator's.
     tau = tau_raw.cwiseMin(s.controller_limit).cwiseMax(-s.controller_limit);
     tau = tau.cwiseMin(s.torque_limit).cwiseMax(-s.torque_limit);
@@ -172,6 +173,7 @@ LoopLog run_loop(const LoopSpec& s, ControlCore& controller, PlantCore& plant, A
       }
     }
     log.excess.row(k + 1) = excess.transpose();
+    controller.advance(s.dt);
     const double speed = v.cwiseAbs().maxCoeff();
     if (!(std::isfinite(speed) && std::isfinite(q.sum())) || speed > s.divergence_speed) {
       log.diverged = true;

@@ -1,4 +1,5 @@
 // The Python bindings of elregion._core (see elregion/core.py for what runs where).
+#include "afrbc.hpp"
 #include "core.hpp"
 
 #include <nanobind/nanobind.h>
@@ -120,23 +121,28 @@ NB_MODULE(_core, m) {
   nb::class_<ControlCore>(m, "ControlCore")
       .def_prop_ro("channels", &ControlCore::channels)
       .def("compute",
-           [](ControlCore& c, const Vec& q, const Vec& dq, const Vec& q_d, const Vec& dq_d,
-              const Vec& ddq_d, const Vec3& p_d, const Mat3& R_d, const Vec& dx_d,
-              const Vec& ddx_d) {
+           [](ControlCore& c, double t, const Vec& q, const Vec& dq, const Vec& q_d,
+              const Vec& dq_d, const Vec& ddq_d, const Vec3& p_d, const Mat3& R_d,
+              const Vec& dx_d, const Vec& ddx_d) {
              const Eigen::Index n = c.arm().n();
              if (q.size() != n || dq.size() != n)
                throw std::invalid_argument("q and dq need one value per joint");
              const RefArrays r = ref_of(q_d, dq_d, ddq_d, p_d, R_d, dx_d, ddx_d, c, n);
              Vec tau(n), log(std::max(c.channels(), 1));
-             c.compute(q, dq, r.view(), tau, log.data());
+             c.compute(t, q, dq, r.view(), tau, log.data());
              return std::make_pair(std::move(tau), Vec(log.head(c.channels())));
            },
-           "q"_a, "dq"_a, "q_d"_a, "dq_d"_a, "ddq_d"_a, "p_d"_a, "R_d"_a, "dx_d"_a, "ddx_d"_a,
-           "(tau_raw, channel values) at a measured state and one reference sample")
+           "t"_a, "q"_a, "dq"_a, "q_d"_a, "dq_d"_a, "ddq_d"_a, "p_d"_a, "R_d"_a, "dx_d"_a,
+           "ddx_d"_a,
+           "(tau_raw, channel values) at a measured state and one reference sample; the "
+           "controller remembers what the sample decided for advance()")
+      .def("advance", &ControlCore::advance, "dt"_a,
+           "the state after the last compute(), dt [s] later")
+      .def("reset", &ControlCore::reset, "back to the initial state")
       .def("time_compute",
-           [](ControlCore& c, const Vec& q, const Vec& dq, const Vec& q_d, const Vec& dq_d,
-              const Vec& ddq_d, const Vec3& p_d, const Mat3& R_d, const Vec& dx_d,
-              const Vec& ddx_d, int repeats) {
+           [](ControlCore& c, double t, const Vec& q, const Vec& dq, const Vec& q_d,
+              const Vec& dq_d, const Vec& ddq_d, const Vec3& p_d, const Mat3& R_d,
+              const Vec& dx_d, const Vec& ddx_d, int repeats) {
              const Eigen::Index n = c.arm().n();
              if (q.size() != n || dq.size() != n || repeats < 1)
                throw std::invalid_argument("q, dq: one value per joint; repeats ≥ 1");
@@ -144,12 +150,13 @@ NB_MODULE(_core, m) {
              Vec tau(n), log(std::max(c.channels(), 1));
              nb::gil_scoped_release release;
              const auto start = std::chrono::steady_clock::now();
-             for (int i = 0; i < repeats; ++i) c.compute(q, dq, r.view(), tau, log.data());
+             for (int i = 0; i < repeats; ++i) c.compute(t, q, dq, r.view(), tau, log.data());
              const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
              return took.count() / repeats;
            },
-           "q"_a, "dq"_a, "q_d"_a, "dq_d"_a, "ddq_d"_a, "p_d"_a, "R_d"_a, "dx_d"_a, "ddx_d"_a,
-           "repeats"_a, "seconds per compute call, inside C++ (no Python call in the timing)");
+           "t"_a, "q"_a, "dq"_a, "q_d"_a, "dq_d"_a, "ddq_d"_a, "p_d"_a, "R_d"_a, "dx_d"_a,
+           "ddx_d"_a, "repeats"_a,
+           "seconds per compute call, inside C++ (no Python call in the timing)");
 
   nb::class_<InverseJacobianCore, ControlCore>(m, "InverseJacobianCore")
       .def(nb::init<std::shared_ptr<ArmCore>, double, double, double, double, double, double,
@@ -159,6 +166,57 @@ NB_MODULE(_core, m) {
   nb::class_<TransposeCore, ControlCore>(m, "TransposeCore")
       .def(nb::init<std::shared_ptr<ArmCore>, double, double, double>(), "arm"_a, "kp"_a,
            "kd"_a, "joint_damping"_a);
+
+  nb::class_<FuzzyInput>(m, "FuzzyInput")
+      .def(nb::init<>())
+      .def_rw("gaussian", &FuzzyInput::gaussian)
+      .def_rw("lo", &FuzzyInput::lo)
+      .def_rw("hi", &FuzzyInput::hi)
+      .def_rw("centres", &FuzzyInput::centres)
+      .def_rw("sigmas", &FuzzyInput::sigmas);
+  nb::class_<RuleBase2>(m, "RuleBase2")
+      .def(nb::init<>())
+      .def_rw("x1", &RuleBase2::x1)
+      .def_rw("x2", &RuleBase2::x2)
+      .def_rw("rows", &RuleBase2::rows)
+      .def_rw("product", &RuleBase2::product)
+      .def("__call__", &RuleBase2::operator(), "a"_a, "b"_a);
+  nb::class_<RegionSpec>(m, "RegionSpec")
+      .def(nb::init<>())
+      .def_rw("limit", &RegionSpec::limit)
+      .def_rw("joint", &RegionSpec::joint)
+      .def_rw("value", &RegionSpec::value)
+      .def_rw("upper", &RegionSpec::upper)
+      .def_rw("revolute", &RegionSpec::revolute)
+      .def_rw("radius", &RegionSpec::radius)
+      .def_rw("scale", &RegionSpec::scale)
+      .def_rw("tuner", &RegionSpec::tuner)
+      .def_rw("fixed", &RegionSpec::fixed)
+      .def_rw("passable", &RegionSpec::passable);
+  nb::class_<TaskRegionSpec>(m, "TaskRegionSpec")
+      .def(nb::init<>())
+      .def_rw("center", &TaskRegionSpec::center)
+      .def_rw("a", &TaskRegionSpec::a)
+      .def_rw("a_r", &TaskRegionSpec::a_r)
+      .def_rw("c", &TaskRegionSpec::c)
+      .def_rw("Ni", &TaskRegionSpec::Ni);
+#define RW(name) .def_rw(#name, &AFRBCSpec::name)
+  nb::class_<AFRBCSpec>(m, "AFRBCSpec")
+      .def(nb::init<>())
+      RW(w_A) RW(K2_matrix) RW(K2_bandwidth) RW(K2) RW(Lambda) RW(torque_limit) RW(budget)
+      RW(boundary_layer) RW(has_budget) RW(guard) RW(yield) RW(push_band) RW(push_margin)
+      RW(regions) RW(side_band) RW(alpha_s) RW(push_max) RW(pass_band) RW(N) RW(tuning_lo)
+      RW(tuning_span) RW(tuning_filter) RW(tuner_external) RW(tuner_internal)
+      RW(tuner_out_min) RW(mp) RW(tune_kp) RW(tune_kx) RW(printed) RW(k_p) RW(k_x)
+      RW(alpha_x) RW(radius) RW(pull_max) RW(Ne) RW(kp_system) RW(kx_system)
+      RW(task_regions) RW(alpha1) RW(alpha1_eps) RW(ff_sigma_threshold) RW(ff_lambda_max)
+      RW(error_rate) RW(use_nominal) RW(alpha_dot_filtered) RW(alpha_dot_filter) RW(fuzzy)
+      RW(basis_dq) RW(theta_bounded) RW(basis_lo) RW(basis_hi) RW(basis_inv_w)
+      RW(dq_centres) RW(gamma) RW(theta_max) RW(basis_centres) RW(dq_lo) RW(dq_hi)
+      RW(dq_inv_w) RW(tau_v) RW(omega_q) RW(predict) RW(log_theta);
+#undef RW
+  nb::class_<AFRBCCore, ControlCore>(m, "AFRBCCore")
+      .def(nb::init<std::shared_ptr<ArmCore>, AFRBCSpec>(), "arm"_a, "spec"_a);
 
   m.def("run",
         [](ControlCore& controller, PlantCore& plant, ArmCore& arm, double dt, int steps,

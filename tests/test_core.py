@@ -225,3 +225,68 @@ def test_the_arm_terms_are_the_python_terms(robot, monkeypatch, rng) -> None:
             np.testing.assert_allclose(got[name], want, rtol=1e-12,
                                        atol=1e-12 * max(1.0, float(np.abs(want).max())),
                                        err_msg=name)
+
+
+# --------------------------------------------------------------------------- AFRBC in the core
+@pytest.mark.parametrize("config, preset", _bundled_presets())
+@pytest.mark.parametrize("controller", ["afrbc", "region"])
+def test_afrbc_runs_the_same_on_the_compiled_loop_or_says_why_not(config, preset, controller,
+                                                                  monkeypatch) -> None:
+    from elregion.controllers.afrbc.compiled import unsupported
+
+    sc, _ = load_scenario(config, preset)
+    sc = apply_overrides(sc, {"controller": controller, "duration": 0.25,
+                              "singularities.samples": 24})
+    monkeypatch.setenv(core.CORE_ENV, "compiled")
+    setup = build(sc, preset)
+    why = unsupported(setup.controller)
+    if why is not None:  # the Python loop runs it: nothing compiled to compare
+        assert setup.controller.compiled() is None
+        return
+    _same_run(*_both_paths(sc, preset, monkeypatch))
+
+
+@pytest.mark.parametrize("overrides", [
+    {"regions.tuning": "off"},
+    {"afrbc.K2": None, "afrbc.Lambda": None},
+    {"afrbc.alpha_dot": "filtered"},
+    {"afrbc.alpha1": "min_norm"}, {"afrbc.alpha1": "projected"}, {"afrbc.alpha1": "simple"},
+    {"afrbc.feedforward": "fuzzy"}, {"afrbc.feedforward": "nominal"},
+    {"afrbc.inputs": "q_dq"},
+    {"afrbc.boundary_layer": 0.0},
+    {"afrbc.velocity_filter": 0.0},
+    {"afrbc.position_bandwidth": float("inf")},
+    {"afrbc.torque_budget": False, "afrbc.torque_guard": False},
+    {"afrbc.error_rate": 0.0},
+    {"task_space.tune_kp": False, "task_space.tune_kx": False},
+    {"task_space.printed": True, "task_space.pull_max": float("inf")},
+    {"regions.pull_yields": False},
+    {"plant.delay": 2, "plant.armature": 0.02},
+], ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items()))
+def test_afrbc_options_run_the_same_on_the_compiled_loop(overrides, monkeypatch) -> None:
+    sc, _ = load_scenario("exo2dof", "default")
+    sc = apply_overrides(sc, {"duration": 0.4, **overrides})
+    _same_run(*_both_paths(sc, "default", monkeypatch))
+
+
+def test_the_paper_region_function_runs_the_same(monkeypatch) -> None:
+    """f = 1/d² − 1/b² (``regions.normalized: false``), over its first 0.25 s.
+
+    From t ≈ 0.25 s this arm hovers at the edge of the push band, where the push switches on
+    and off from one sample to the next, and a difference in the last bit (numpy's and
+    Eigen's sums differ there) grows about tenfold every 10 ms: the Python path with α_s
+    changed by one part in 1e15 drifts from itself just as far (1.2e-9 rad at 0.4 s, as the
+    two paths do), so agreement to 1e-9 holds until then.
+    """
+    sc, _ = load_scenario("exo2dof", "default")
+    sc = apply_overrides(sc, {"duration": 0.25, "regions.normalized": False})
+    _same_run(*_both_paths(sc, "default", monkeypatch))
+
+
+def test_the_internal_region_and_its_task_region_run_the_same(monkeypatch) -> None:
+    """A start folded near q2 = π: the internal region's push and the task region's gate."""
+    sc, _ = load_scenario("exo2dof", "default")
+    sc = apply_overrides(sc, {"duration": 0.4, "q0": [0.3, 2.95]})
+    python, compiled = _both_paths(sc, "default", monkeypatch)
+    assert np.nanmin(python.rho[:, [k == "internal" for k in python.region_kinds]]) < 1.0
+    _same_run(python, compiled)

@@ -43,6 +43,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -202,6 +203,14 @@ class AFRBC(Controller):
     def channels(self) -> Mapping[str, Channel]:
         """β/η, k_p, k_x, ‖Θ̂‖, ‖Δε_q‖, the potential, z2, A1, α1 and s at every sample."""
         return self._channels
+
+    def compiled(self) -> tuple[Any, tuple[str, ...]] | None:
+        """The same law in the compiled core (src/afrbc.cpp), or None (see :mod:`.compiled`)."""
+        if type(self).compute is not AFRBC.compute or type(self).advance is not AFRBC.advance:
+            return None
+        from elregion.controllers.afrbc.compiled import afrbc_core
+
+        return afrbc_core(self)
 
     # -------------------------------------------------------------- state
     def initial_state(self) -> AFRBCState:

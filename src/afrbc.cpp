@@ -1,0 +1,652 @@
+// AFRBC in the core: the same operations, in the same order, as
+// elregion/controllers/afrbc/controller.py (compute, advance), push.py (RegionPushes),
+// elregion/potentials.py (region_push, task_pull), elregion/fuzzy (RuleBase._scalar2,
+// JointGaussianBasis), elregion/controllers/observer.py and afrbc/approximator.py.
+#include "afrbc.hpp"
+
+#include <Eigen/Eigenvalues>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace elcore {
+
+namespace {
+
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+const double kInf = std::numeric_limits<double>::infinity();
+
+// Python's float modulo (the sign of the divisor), as regions/base.py's _wrap uses it.
+double py_mod(double a, double b) {
+  double r = std::fmod(a, b);
+  if (r != 0.0 && ((r < 0.0) != (b < 0.0))) r += b;
+  return r;
+}
+
+double wrap(double d) { return py_mod(d + M_PI, 2 * M_PI) - M_PI; }
+
+// FuzzyVariable._window: the first firing set and the grades of the firing sets.
+int window(const FuzzyInput& v, double x, double* grades, int& count) {
+  const auto& c = v.centres;
+  const int p = static_cast<int>(c.size());
+  x = std::min(std::max(x, v.lo), v.hi);
+  if (!v.gaussian) {
+    if (x <= c[0]) {
+      grades[0] = 1.0;
+      count = 1;
+      return 0;
+    }
+    if (x >= c[p - 1]) {
+      grades[0] = 1.0;
+      count = 1;
+      return p - 1;
+    }
+    const int k = static_cast<int>(std::upper_bound(c.begin(), c.end(), x) - c.begin()) - 1;
+    const double lo = c[k], hi = c[k + 1], w = hi - lo;
+    grades[0] = (hi - x) / w;
+    grades[1] = (x - lo) / w;
+    count = 2;
+    return k;
+  }
+  for (int i = 0; i < p; ++i) grades[i] = std::exp(-std::pow((x - c[i]) / v.sigmas[i], 2.0));
+  count = p;
+  return 0;
+}
+
+// lowpass of afrbc/state.py.
+double lowpass(double last, double value, double h, double time_constant) {
+  if (time_constant <= 0.0 || std::isnan(last) || !(h > 0.0)) return value;
+  return last + (h / (time_constant + h)) * (value - last);
+}
+
+double dot(const Vec& a, const Vec& b) { return a.dot(b); }
+
+}  // namespace
+
+double RuleBase2::operator()(double a, double b) const {
+  if (a != a || b != b) return kNaN;
+  double w1[64], w2[64];
+  int n1 = 0, n2 = 0;
+  if (x1.centres.size() > 64 || x2.centres.size() > 64)
+    throw std::invalid_argument("at most 64 sets per fuzzy input");
+  const int i = window(x1, a, w1, n1);
+  const int j = window(x2, b, w2, n2);
+  double num = 0.0;
+  if (product) {
+    for (int ia = 0; ia < n1; ++ia) {
+      double row = 0.0;
+      for (int jb = 0; jb < n2; ++jb) row += w2[jb] * rows(i + ia, j + jb);
+      num += w1[ia] * row;
+    }
+    double s1 = 0.0, s2 = 0.0;
+    for (int ia = 0; ia < n1; ++ia) s1 += w1[ia];
+    for (int jb = 0; jb < n2; ++jb) s2 += w2[jb];
+    return num / (s1 * s2);
+  }
+  double den = 0.0;
+  for (int ia = 0; ia < n1; ++ia) {
+    double row = 0.0, ws_sum = 0.0;
+    for (int jb = 0; jb < n2; ++jb) {
+      const double ws = w1[ia] < w2[jb] ? w1[ia] : w2[jb];
+      row += ws * rows(i + ia, j + jb);
+      ws_sum += ws;
+    }
+    num += row;
+    den += ws_sum;
+  }
+  return num / den;
+}
+
+AFRBCCore::AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec)
+    : ControlCore(std::move(arm)), p_(std::move(spec)) {
+  n_ = arm_->n();
+  m_ = arm_->m();
+  r_ = static_cast<Eigen::Index>(p_.regions.size());
+  ri_ = static_cast<Eigen::Index>(p_.task_regions.size());
+  if (n_ != m_) throw std::invalid_argument("the compiled AFRBC is for n = m (not redundant)");
+  auto need = [&](const Vec& v, Eigen::Index size, const char* name) {
+    if (v.size() != size) throw std::invalid_argument(std::string("AFRBC spec: ") + name +
+                                                      " has the wrong size");
+  };
+  need(p_.K2, n_, "K2");
+  need(p_.Lambda, n_, "Lambda");
+  need(p_.torque_limit, n_, "torque_limit");
+  if (p_.has_budget) need(p_.budget, n_, "budget");
+  if (p_.mp < 1 || p_.mp > m_) throw std::invalid_argument("AFRBC spec: mp out of range");
+  for (const auto& r : p_.regions)
+    if (r.joint < 0 || r.joint >= n_) throw std::invalid_argument("region joint out of range");
+  for (const auto& r : p_.task_regions) need(r.center, p_.mp, "task region centre");
+  if (p_.fuzzy) {
+    need(p_.basis_lo, n_, "basis_lo");
+    need(p_.basis_hi, n_, "basis_hi");
+    need(p_.basis_inv_w, n_, "basis_inv_w");
+    need(p_.gamma, n_, "gamma");
+    need(p_.theta_max, n_, "theta_max");
+    if (p_.basis_centres.rows() != n_ || p_.basis_centres.cols() < 2)
+      throw std::invalid_argument("AFRBC spec: basis_centres must be (n, p)");
+    const Eigen::Index sets = p_.basis_centres.cols();
+    if (p_.basis_dq) need(p_.dq_centres, sets, "dq_centres");
+    rows_ = p_.basis_dq ? sets * sets : sets;
+  }
+  dynamics_ = p_.use_nominal || p_.K2_matrix;
+  // coefficients, k_p, k_x, theta_norm, push_norm, potential, z2, A1, alpha1, s,
+  // budget_scale, torque_guard, [theta]: the order of AFRBC.channels.
+  channels_ = static_cast<int>(r_ + 1 + ri_ + 3 + 3 * n_ + 1 + 2 +
+                               (p_.log_theta ? rows_ * n_ : 0));
+  reset();
+}
+
+void AFRBCCore::reset() {
+  t_ = kNaN;
+  theta_ = Mat::Zero(rows_, n_);
+  coef_ = Vec::Constant(r_, kNaN);
+  k_p_ = kNaN;
+  k_x_ = Vec::Constant(ri_, kNaN);
+  alpha1_ = Vec::Constant(n_, kNaN);
+  alpha1_dot_ = Vec::Zero(n_);
+  side_ = Mat::Zero(r_, n_);
+  q_hat_ = Vec::Constant(n_, kNaN);
+  v_hat_ = Vec::Zero(n_);
+  a_hat_ = Vec::Zero(n_);
+  d_hat_ = Vec::Zero(n_);
+  u_rate_ = false;
+}
+
+void AFRBCCore::advance(double dt) {
+  if (u_rate_) {  // Approximator.integrate
+    theta_ = theta_ + dt * u_theta_rate_;
+    if (p_.theta_bounded)
+      for (Eigen::Index j = 0; j < n_; ++j)
+        theta_.col(j) = theta_.col(j).cwiseMax(-p_.theta_max[j]).cwiseMin(p_.theta_max[j]);
+  }
+  t_ = u_t_;
+  coef_ = u_coef_;
+  k_p_ = u_k_p_;
+  k_x_ = u_k_x_;
+  alpha1_ = u_alpha1_;
+  alpha1_dot_ = u_alpha1_dot_;
+  side_ = u_side_;
+  q_hat_ = u_q_hat_;
+  v_hat_ = u_v_hat_;
+  a_hat_ = u_a_hat_;
+  d_hat_ = u_d_hat_;
+}
+
+double AFRBCCore::region_rho(const RegionSpec& r, const Vec& q) const {
+  if (r.limit) {
+    const double gap = r.upper ? r.value - q[r.joint] : q[r.joint] - r.value;
+    return std::max(gap, 0.0) / r.radius;
+  }
+  const double d = q[r.joint] - r.value;
+  return std::abs(r.revolute ? wrap(d) : d) / r.radius;
+}
+
+void AFRBCCore::pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d,
+                       Pushes& out) const {
+  out.push = Vec::Zero(n_);
+  out.rho = Vec(r_);
+  out.coefficients = Vec::Ones(r_);
+  out.filtered = coef_;
+  out.side = Mat::Zero(r_, n_);
+  out.weight = Vec::Ones(r_);
+  out.potential = 0.0;
+  const int N = p_.N;
+  for (Eigen::Index i = 0; i < r_; ++i) {
+    const RegionSpec& reg = p_.regions[i];
+    const double rho_i = region_rho(reg, q);
+    out.rho[i] = rho_i;
+    if (rho_i >= 1.0) continue;
+    if (reg.passable) {  // pass_weight of the reference's own ρ
+      const double x = (region_rho(reg, q_d) - 1.0) / p_.pass_band;
+      out.weight[i] = x <= 0.0 ? 0.0 : (x >= 1.0 ? 1.0 : x * x * (3.0 - 2.0 * x));
+      if (out.weight[i] == 0.0) continue;
+    }
+    // Region.geometry: ρ, ∂ρ/∂q (the side kept near the set) and the approach rate.
+    Vec grad = Vec::Zero(n_);
+    if (reg.limit) {
+      grad[reg.joint] = (reg.upper ? -1.0 : 1.0) / reg.radius;
+    } else {
+      const double d0 = q[reg.joint] - reg.value;
+      const double d = reg.revolute ? wrap(d0) : d0;
+      grad[reg.joint] = (d >= 0 ? 1.0 : -1.0) / reg.radius;
+    }
+    const Vec side_i = side_.row(i).transpose();
+    if (rho_i < p_.side_band && dot(grad, side_i) < 0.0) grad = -grad;
+    const double approach = -reg.radius * dot(grad, dq);
+    double raw;
+    if (reg.tuner == 0) {
+      raw = reg.fixed;
+    } else {
+      const double x = (rho_i * (1.0 + p_.push_margin) - p_.tuning_lo) / p_.tuning_span;
+      const double xc = x > 0.0 ? x : 0.0;
+      const RuleBase2& sys = reg.tuner == 1 ? p_.tuner_external : p_.tuner_internal;
+      raw = xc >= 1.0 ? p_.tuner_out_min : sys(xc, approach);
+    }
+    const double coef = lowpass(coef_[i], raw, h, p_.tuning_filter);
+    out.filtered[i] = out.coefficients[i] = coef;
+    out.side.row(i) = grad.transpose();
+    // region_push: factor · ∂ρ/∂q, capped, and the potential.
+    const double c = out.weight[i] * coef;
+    const double r = std::max(rho_i, 1e-12);
+    const double f = reg.scale * (1.0 / (r * r) - 1.0);
+    if (f <= 0.0) continue;
+    const double fn1 = std::pow(f, N - 1);
+    const double factor = p_.alpha_s * c * fn1 * reg.scale * (-2.0 / (r * r * r));
+    const double potential = p_.alpha_s * c / N * fn1 * f;
+    if (potential == 0.0) continue;
+    Vec g = factor * grad;
+    const double norm = std::sqrt(dot(g, g));
+    const double cap = out.weight[i] * p_.push_max;
+    if (norm > cap) g = g * (cap / norm);
+    out.push += g;
+    out.potential += potential;
+  }
+}
+
+Vec AFRBCCore::without_inward(Vec motion, const Pushes& pushes, bool band) const {
+  const double grow = 1.0 + p_.push_margin;
+  for (Eigen::Index i = 0; i < r_; ++i) {
+    const double rho = pushes.rho[i];
+    const double depth = band ? (1.0 - rho * grow) / 0.1 : (1.0 - rho) / p_.push_band;
+    if (depth <= 0.0) continue;
+    const Vec grad = pushes.side.row(i).transpose();
+    const double norm = std::sqrt(dot(grad, grad));
+    if (norm == 0.0) continue;
+    const double inward = -dot(motion, grad) / norm;
+    if (inward > 0.0) {
+      const double w = depth >= 1.0 ? 1.0 : depth * depth * (3.0 - 2.0 * depth);
+      motion = motion + (pushes.weight[i] * w * inward / norm) * grad;
+    }
+  }
+  return motion;
+}
+
+Vec AFRBCCore::resolved_rate(const Mat& J, const Reference& ref, const Vec& dx,
+                             const Pushes& pushes) const {
+  Mat JJt = J * J.transpose();
+  double sigma_min, a = 0.0, b = 0.0, c = 0.0;
+  const bool planar = JJt.rows() == 2;
+  if (planar) {
+    a = JJt(0, 0), b = JJt(0, 1), c = JJt(1, 1);
+    const double half = 0.5 * (a - c);
+    sigma_min = std::sqrt(std::max(0.5 * (a + c) - std::sqrt(half * half + b * b), 0.0));
+  } else {
+    Eigen::SelfAdjointEigenSolver<Mat> eig(JJt, Eigen::EigenvaluesOnly);
+    sigma_min = std::sqrt(std::max(eig.eigenvalues()[0], 0.0));
+  }
+  double lam2 = 0.0;
+  if (sigma_min < p_.ff_sigma_threshold) {
+    const double r = sigma_min / p_.ff_sigma_threshold;
+    lam2 = p_.ff_lambda_max * p_.ff_lambda_max * (1.0 - std::pow(r, 2.0));
+  }
+  JJt.diagonal().array() += lam2;
+  const bool correct = p_.error_rate > 0;
+  Mat target(m_, correct ? 2 : 1);
+  target.col(0) = ref.dx_d;
+  if (correct) target.col(1) = -p_.error_rate * dx;
+  Mat w(m_, target.cols());
+  if (planar) {
+    a = a + lam2;
+    c = c + lam2;
+    const double det = a * c - b * b;
+    for (Eigen::Index k = 0; k < target.cols(); ++k) {
+      w(0, k) = (c * target(0, k) - b * target(1, k)) / det;
+      w(1, k) = (a * target(1, k) - b * target(0, k)) / det;
+    }
+  } else {
+    w = JJt.partialPivLu().solve(target);
+  }
+  const Mat rates = J.transpose() * w;
+  if (!correct) return rates.col(0);
+  return rates.col(0) + without_inward(rates.col(1), pushes, false);
+}
+
+Vec AFRBCCore::damping(const Vec& z2) const {
+  if (p_.K2_matrix) return p_.K2_bandwidth * (arm_->M * z2);
+  return p_.K2.cwiseProduct(z2);
+}
+
+Vec AFRBCCore::torque_image(const Vec& u) const {
+  if (p_.K2_matrix) return p_.w_A * u + p_.K2_bandwidth * (arm_->M * u);
+  return p_.w_A * u + p_.K2.cwiseProduct(u);
+}
+
+Vec AFRBCCore::feedforward(const Reference& ref, const Vec& alpha1,
+                           const Vec& acc_filtered) const {
+  if (!p_.use_nominal) return Vec::Zero(n_);
+  const ArmCore& a = *arm_;
+  if (p_.alpha_dot_filtered) return (a.M * acc_filtered + a.C * alpha1) + a.G;
+  return (a.M * ref.ddq_d + a.C * alpha1) + a.G;
+}
+
+void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const Reference& ref,
+                        Vec& tau_out, double* log) {
+  ArmCore& arm = *arm_;
+  const double h = !std::isnan(t_) ? t - t_ : 0.0;
+  // MeasurementFilter: the law works on the filtered measurement.
+  Vec q = q_meas, dq = dq_meas, d_hat = d_hat_;
+  if (h > 0.0 && !std::isnan(q_hat_[0]) && p_.tau_v > 0) {
+    const Vec v_pred = v_hat_ + h * (a_hat_ + d_hat_);
+    const double a_v = h / (p_.tau_v + h);
+    const Vec innovation = dq_meas - v_pred;
+    const Vec v_new = v_pred + a_v * innovation;
+    d_hat = d_hat_ + (a_v * a_v / (4.0 * h)) * innovation;
+    const Vec q_pred = q_hat_ + (0.5 * h) * (v_hat_ + v_pred);
+    if (!std::isinf(p_.omega_q)) {
+      const double a_q = p_.omega_q * h / (1.0 + p_.omega_q * h);
+      q = q_pred + a_q * (q_meas - q_pred);
+    }
+    dq = v_new;
+  }
+  arm.kinematics(q);
+  if (dynamics_) arm.dynamics(q, dq);
+  const Mat& J = arm.J;
+  Pushes pu;
+  pushes(q, dq, h, ref.q_d, pu);
+
+  // Task-space pull (28) with the tuned k_p, k_x.
+  const Vec dx = arm.task_error(ref.p_d, ref.R_d);
+  const Vec xdot = J * dq;
+  const Eigen::Index mp = p_.mp;
+  const Vec e_vec = dx.head(mp), de_vec = (xdot - ref.dx_d).head(mp);
+  const double e = std::sqrt(dot(e_vec, e_vec));
+  double k_p, k_p_state = k_p_;
+  if (p_.tune_kp) {
+    const double de = e > 1e-12 ? dot(e_vec, de_vec) / e : std::sqrt(dot(de_vec, de_vec));
+    k_p = k_p_state = lowpass(k_p_, p_.kp_system(e, de), h, p_.tuning_filter);
+  } else {
+    k_p = p_.k_p;
+  }
+  const Vec x_pos = arm.coordinates().head(mp);
+  const Vec v_pos = xdot.head(mp);
+  Vec k_x(ri_), k_x_state = k_x_;
+  for (Eigen::Index i = 0; i < ri_; ++i) {  // AFRBC._task_region_gains
+    const TaskRegionSpec& reg = p_.task_regions[i];
+    const Vec r_vec = x_pos - reg.center;
+    const double dist = std::sqrt(dot(r_vec, r_vec));
+    if (!p_.tune_kx) {
+      k_x[i] = p_.k_x;
+    } else if (dist >= reg.a_r) {
+      k_x[i] = 1.0;
+    } else {
+      const double approach = dist > 1e-12 ? dot(r_vec, v_pos) / dist : 0.0;
+      k_x_state[i] = lowpass(k_x_[i], p_.kx_system(dist - reg.a, approach), h, p_.tuning_filter);
+      k_x[i] = k_x_state[i];
+    }
+  }
+  // task_pull: tracking_potential, internal_task_potential, the combination (22).
+  const int N = p_.N;
+  Vec eps_x;
+  double pull_potential;
+  {
+    const Vec u = dx / p_.radius;
+    double f_e;
+    Vec dfe;
+    if (p_.Ne == 2) {
+      f_e = dot(u, u) - 1.0;
+      dfe = u * (2.0 / p_.radius);
+    } else {
+      f_e = u.array().pow(p_.Ne).sum() - 1.0;
+      dfe = p_.Ne * u.array().pow(p_.Ne - 1).matrix() / p_.radius;
+    }
+    const double mn = std::min(0.0, f_e);
+    const double pe = k_p / N * (1.0 - std::pow(mn, N));
+    const Vec dpe = p_.printed ? Vec(dfe * (k_p * std::pow(std::max(0.0, f_e), N - 1)))
+                               : Vec(dfe * (-k_p * std::pow(mn, N - 1)));
+    if (ri_ == 0) {
+      eps_x = p_.alpha_x * dpe;
+      pull_potential = p_.alpha_x * pe;
+    } else {
+      std::vector<double> values(ri_), outs(ri_), gates(ri_), levels(ri_);
+      std::vector<Vec> grads(ri_), dgates(ri_);
+      for (Eigen::Index i = 0; i < ri_; ++i) {
+        const TaskRegionSpec& reg = p_.task_regions[i];
+        const Vec v = (x_pos - reg.center) / reg.a_r;
+        const double f_ir = (reg.Ni == 2 ? dot(v, v) : v.array().pow(reg.Ni).sum()) - 1.0;
+        const double outside = k_x[i] / (N * N) * std::pow(reg.c, N * N);
+        outs[i] = outside;
+        grads[i] = Vec::Zero(mp);
+        if (f_ir >= 0.0) {
+          values[i] = outside;
+          continue;
+        }
+        const double hh = std::pow(f_ir, N) - std::pow(reg.c, N);
+        if (hh >= 0.0) {
+          values[i] = 0.0;
+          continue;
+        }
+        values[i] = k_x[i] / (N * N) * std::pow(hh, N);
+        const Vec dfir = reg.Ni == 2 ? Vec(v * (2.0 / reg.a_r))
+                                     : Vec(reg.Ni * v.array().pow(reg.Ni - 1).matrix() / reg.a_r);
+        grads[i] = dfir * (k_x[i] * std::pow(hh, N - 1) * std::pow(f_ir, N - 1));
+      }
+      for (Eigen::Index i = 0; i < ri_; ++i) {
+        if (p_.printed) {
+          gates[i] = values[i];
+          dgates[i] = grads[i];
+          levels[i] = 1.0;
+        } else {
+          gates[i] = values[i] / outs[i];
+          dgates[i] = grads[i] / outs[i];
+          levels[i] = k_p / N * k_x[i];
+        }
+      }
+      double prod = 1.0;
+      for (double g : gates) prod *= g;
+      Vec pull = dpe * prod;
+      double potential = pe * prod;
+      for (Eigen::Index i = 0; i < ri_; ++i) {
+        Vec repel;
+        if (p_.printed) {
+          potential -= values[i];
+          repel = grads[i];
+        } else {
+          potential += levels[i] * (1.0 - gates[i]);
+          repel = dgates[i] * levels[i];
+        }
+        if (!(dgates[i].array() != 0.0).any()) continue;
+        double others = 1.0;
+        for (Eigen::Index j = 0; j < ri_; ++j)
+          if (j != i) others *= gates[j];
+        pull.head(mp) += pe * others * dgates[i] - repel;
+      }
+      if (p_.printed)
+        for (Eigen::Index i = 0; i < ri_; ++i)
+          potential += k_x[i] / N * std::pow(p_.task_regions[i].c, N);
+      eps_x = p_.alpha_x * pull;
+      pull_potential = p_.alpha_x * potential;
+    }
+  }
+  Vec task_term = J.transpose() * eps_x;
+  const double size = std::sqrt(dot(task_term, task_term));
+  if (size > p_.pull_max) {
+    eps_x = eps_x * (p_.pull_max / size);
+    task_term = task_term * (p_.pull_max / size);
+  }
+
+  // The fuzzy residual first: with Ĝ it is what holding the arm costs.
+  Vec residual = Vec::Zero(n_);
+  Mat xi;
+  if (p_.fuzzy) {  // JointGaussianBasis, then Approximator.estimate
+    const Eigen::Index sets = p_.basis_centres.cols();
+    Mat mu(n_, sets);
+    for (Eigen::Index j = 0; j < n_; ++j) {
+      const double x = std::min(std::max(q[j], p_.basis_lo[j]), p_.basis_hi[j]);
+      double sum = 0.0;
+      for (Eigen::Index k = 0; k < sets; ++k) {
+        const double z = (x - p_.basis_centres(j, k)) * p_.basis_inv_w[j];
+        mu(j, k) = std::exp(-(z * z));
+        sum += mu(j, k);
+      }
+      mu.row(j) /= sum;
+    }
+    if (!p_.basis_dq) {
+      xi = mu.transpose();
+    } else {
+      Mat nu(n_, sets);
+      for (Eigen::Index j = 0; j < n_; ++j) {
+        const double x = std::min(std::max(dq[j], p_.dq_lo), p_.dq_hi);
+        double sum = 0.0;
+        for (Eigen::Index k = 0; k < sets; ++k) {
+          const double z = (x - p_.dq_centres[k]) * p_.dq_inv_w;
+          nu(j, k) = std::exp(-(z * z));
+          sum += nu(j, k);
+        }
+        nu.row(j) /= sum;
+      }
+      xi.resize(rows_, n_);
+      for (Eigen::Index j = 0; j < n_; ++j)
+        for (Eigen::Index a = 0; a < sets; ++a)
+          for (Eigen::Index b = 0; b < sets; ++b) xi(a * sets + b, j) = mu(j, a) * nu(j, b);
+    }
+    for (Eigen::Index j = 0; j < n_; ++j) {
+      double sum = 0.0;
+      for (Eigen::Index k = 0; k < rows_; ++k) sum += theta_(k, j) * xi(k, j);
+      residual[j] = sum;
+    }
+  }
+
+  Vec push_part = pu.push;
+  if (p_.yield) task_term = -without_inward(-task_term, pu, true);
+  Vec v0;
+  const bool has_v0 = p_.alpha1 == 2 || p_.alpha1 == 3;
+  if (p_.alpha1 == 2) v0 = ref.dq_d;
+  else if (p_.alpha1 == 3) v0 = resolved_rate(J, ref, dx, pu);
+  double budget_scale = 1.0;
+  if (p_.has_budget) {  // AFRBC._fit_budget
+    const Vec v_ref = has_v0 ? v0 : Vec(ref.dq_d);
+    const Vec c0 = (residual + feedforward(ref, v_ref, alpha1_dot_)) - damping(dq - v_ref);
+    const Vec lo = (c0 - p_.budget).cwiseMin(0.0);
+    const Vec hi = (c0 + p_.budget).cwiseMax(0.0);
+    Vec image = torque_image(push_part);
+    double peak = n_ ? -kInf : 0.0;
+    for (Eigen::Index j = 0; j < n_; ++j) {
+      const double need = image[j] > 0 ? image[j] / hi[j] : (image[j] < 0 ? image[j] / lo[j] : 0.0);
+      if (std::isnan(need) || std::isnan(peak)) peak = kNaN;
+      else peak = std::max(peak, need);
+    }
+    if (peak > 1.0) {
+      push_part = push_part / peak;
+      image = image / peak;
+    }
+    const Vec pull_image = torque_image(task_term);
+    const Vec kept = (image + pull_image).cwiseMax(lo).cwiseMin(hi) - image;
+    if (!(kept.array() == pull_image.array()).all()) {
+      const double sz = pull_image.norm();
+      budget_scale = sz > 0 ? kept.norm() / sz : 1.0;
+      if (p_.K2_matrix) {
+        const Mat A = p_.w_A * Mat::Identity(n_, n_) + p_.K2_bandwidth * arm.M;
+        task_term = A.partialPivLu().solve(kept);
+      } else {
+        task_term = kept.array() / (p_.w_A + p_.K2.array());
+      }
+    }
+    eps_x = eps_x * budget_scale;
+  }
+  const Vec A1 = push_part + task_term;
+
+  // Virtual control α1 (33).
+  const double s = dot(eps_x, Vec(ref.dx_d));
+  const double a2 = dot(A1, A1);
+  Vec v;
+  if (p_.alpha1 == 0) v = A1 * (s / (a2 + p_.alpha1_eps));
+  else if (p_.alpha1 == 1) v = ref.dq_d;
+  else v = v0 + A1 * ((s - dot(A1, v0)) / (a2 + p_.alpha1_eps));
+  const Vec alpha1 = v - A1;
+  const Vec z2 = dq - alpha1;
+
+  // Feedforward f̂ ≈ Mα̇1 + Cα1 + G (41).
+  Vec alpha1_dot = alpha1_dot_;
+  if (p_.use_nominal && p_.alpha_dot_filtered && h > 0.0 && !std::isnan(alpha1_[0])) {
+    const double k = h / (p_.alpha_dot_filter + h);
+    alpha1_dot = alpha1_dot_ + ((alpha1 - alpha1_) * (k / h) - alpha1_dot_ * k);
+  }
+  Vec ff = feedforward(ref, alpha1, alpha1_dot);
+  u_rate_ = false;
+  if (p_.fuzzy) {
+    ff += residual;
+    // Approximator.rate, projected onto the box |Θ̂| ≤ θ_max.
+    u_theta_rate_.resize(rows_, n_);
+    for (Eigen::Index j = 0; j < n_; ++j) {
+      const double g = -(p_.gamma[j] * z2[j]);
+      for (Eigen::Index k = 0; k < rows_; ++k) {
+        double r = xi(k, j) * g;
+        const double th = theta_(k, j);
+        if (std::abs(th) >= p_.theta_max[j] && r * th > 0) r = 0.0;
+        u_theta_rate_(k, j) = r;
+      }
+    }
+    u_rate_ = true;
+  }
+  Vec robust(n_);
+  for (Eigen::Index j = 0; j < n_; ++j) {
+    if (p_.boundary_layer > 0) {
+      robust[j] = p_.Lambda[j] * std::min(std::max(z2[j] * (1.0 / p_.boundary_layer), -1.0), 1.0);
+    } else {
+      const double sg = z2[j] > 0 ? 1.0 : (z2[j] < 0 ? -1.0 : (std::isnan(z2[j]) ? kNaN : 0.0));
+      robust[j] = p_.Lambda[j] * sg;
+    }
+  }
+  Vec tau_raw = (((-p_.w_A) * A1 - damping(z2)) + ff) - robust;
+  double guard = 1.0;
+  if (p_.guard) {  // AFRBC._within_limits
+    bool over = false;
+    for (Eigen::Index j = 0; j < n_; ++j) over = over || std::abs(tau_raw[j]) > p_.torque_limit[j];
+    if (over) {
+      const Vec stat = dynamics_ ? Vec(residual + arm.G) : residual;
+      const Vec corrective = tau_raw - stat;
+      double room_min = kInf;
+      bool nan = false;
+      for (Eigen::Index j = 0; j < n_; ++j) {
+        const double limit = corrective[j] >= 0 ? p_.torque_limit[j] : -p_.torque_limit[j];
+        const double room = corrective[j] != 0 ? (limit - stat[j]) / corrective[j] : kInf;
+        if (std::isnan(room)) nan = true;
+        else room_min = std::min(room_min, room);
+      }
+      const double scale = nan ? kNaN : std::min(std::max(room_min, 0.0), 1.0);
+      tau_raw = stat + scale * corrective;
+      guard = scale;
+    }
+  }
+  const Vec tau = tau_raw.cwiseMin(p_.torque_limit).cwiseMax(-p_.torque_limit);
+  const Vec a_hat = p_.predict ? arm.forward_dynamics(q, dq, tau - residual) : a_hat_;
+  tau_out = tau_raw;
+
+  // The channels, in the order of AFRBC.channels.
+  double* out = log;
+  for (Eigen::Index i = 0; i < r_; ++i) *out++ = pu.coefficients[i];
+  *out++ = k_p;
+  for (Eigen::Index i = 0; i < ri_; ++i) *out++ = k_x[i];
+  double th2 = 0.0;
+  for (Eigen::Index k = 0; k < rows_; ++k)
+    for (Eigen::Index j = 0; j < n_; ++j) th2 += theta_(k, j) * theta_(k, j);
+  *out++ = std::sqrt(th2);
+  *out++ = std::sqrt(dot(pu.push, pu.push));
+  *out++ = pu.potential + pull_potential;
+  for (Eigen::Index j = 0; j < n_; ++j) *out++ = z2[j];
+  for (Eigen::Index j = 0; j < n_; ++j) *out++ = A1[j];
+  for (Eigen::Index j = 0; j < n_; ++j) *out++ = alpha1[j];
+  *out++ = s;
+  *out++ = budget_scale;
+  *out++ = guard;
+  if (p_.log_theta)
+    for (Eigen::Index k = 0; k < rows_; ++k)
+      for (Eigen::Index j = 0; j < n_; ++j) *out++ = theta_(k, j);
+
+  // AFRBCUpdate.
+  u_t_ = t;
+  u_coef_ = pu.filtered;
+  u_k_p_ = k_p_state;
+  u_k_x_ = k_x_state;
+  u_alpha1_ = alpha1;
+  u_alpha1_dot_ = alpha1_dot;
+  u_side_ = pu.side;
+  u_q_hat_ = q;
+  u_v_hat_ = dq;
+  u_a_hat_ = a_hat;
+  u_d_hat_ = d_hat;
+}
+
+}  // namespace elcore

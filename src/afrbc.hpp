@@ -1,0 +1,125 @@
+// The adaptive fuzzy-region-based controller in the core: elregion/controllers/afrbc/ (the
+// reference), for the configurations elregion/controllers/afrbc/compiled.py accepts.
+#pragma once
+
+#include "core.hpp"
+
+#include <vector>
+
+namespace elcore {
+
+// elregion.fuzzy.rules.RuleBase called with two scalars (RuleBase._scalar2): Sugeno, crisp
+// consequents, centre-average defuzzification, over the firing sets only.
+struct FuzzyInput {
+  bool gaussian = false;
+  double lo = 0.0, hi = 1.0;
+  std::vector<double> centres, sigmas;  // sigmas: Gaussian sets only
+};
+
+struct RuleBase2 {
+  FuzzyInput x1, x2;
+  Mat rows;  // consequent values, row: set of x1, column: set of x2
+  bool product = true;
+  double operator()(double a, double b) const;
+};
+
+// One joint-space region of the push: a set q_j = c (elregion.regions.singular.JointRegion)
+// or a joint limit's band (elregion.regions.limits.JointLimitRegion).
+struct RegionSpec {
+  bool limit = false;
+  int joint = 0;
+  double value = 0.0;    // c, or the limit
+  bool upper = false;    // a limit: the upper one
+  bool revolute = true;  // a set: its distance wrapped
+  double radius = 1.0, scale = 1.0;
+  int tuner = 0;         // 0: the fixed coefficient, 1: the external, 2: the internal tuner
+  double fixed = 1.0;
+  bool passable = false;
+};
+
+struct TaskRegionSpec {  // elregion.regions.task.TaskSpaceRegion
+  Vec center;
+  double a = 0.0, a_r = 1.0, c = 0.0;
+  int Ni = 2;
+};
+
+struct AFRBCSpec {
+  // The law's gains (AFRBC.__init__).
+  double w_A = 1.0;
+  bool K2_matrix = true;
+  double K2_bandwidth = 40.0;
+  Vec K2, Lambda, torque_limit, budget;
+  double boundary_layer = 0.05;
+  bool has_budget = false, guard = false, yield = true;
+  double push_band = 0.05, push_margin = 0.05;
+  // The regions' push (RegionPushes).
+  std::vector<RegionSpec> regions;
+  double side_band = 0.0, alpha_s = 2.0, push_max = 1e300, pass_band = 0.5;
+  int N = 2;
+  double tuning_lo = 1.0, tuning_span = 0.05, tuning_filter = 0.0;
+  RuleBase2 tuner_external, tuner_internal;
+  double tuner_out_min = 1.0;
+  // The task pull.
+  int mp = 0;  // translation rows (first in the task)
+  bool tune_kp = true, tune_kx = true, printed = false;
+  double k_p = 10.0, k_x = 10.0, alpha_x = 20.0, radius = 1.0, pull_max = 3.0;
+  int Ne = 2;
+  RuleBase2 kp_system, kx_system;
+  std::vector<TaskRegionSpec> task_regions;
+  // α1 (33) and the feedforward (41).
+  int alpha1 = 3;  // 0 min_norm, 1 simple, 2 projected, 3 resolved
+  double alpha1_eps = 0.1, ff_sigma_threshold = 0.05, ff_lambda_max = 0.05, error_rate = 5.0;
+  bool use_nominal = true, alpha_dot_filtered = false;
+  double alpha_dot_filter = 0.01;
+  // The per-joint fuzzy approximator (Approximator with JointGaussianBasis).
+  bool fuzzy = true, basis_dq = false, theta_bounded = true;
+  Vec basis_lo, basis_hi, basis_inv_w, dq_centres, gamma, theta_max;
+  Mat basis_centres;  // (n, p)
+  double dq_lo = -1.0, dq_hi = 1.0, dq_inv_w = 1.0;
+  // The measurement filter (MeasurementFilter) and the prediction it uses.
+  double tau_v = 0.0, omega_q = 1e300;
+  bool predict = false;
+  bool log_theta = true;
+};
+
+class AFRBCCore : public ControlCore {
+ public:
+  AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec);
+  int channels() const override { return channels_; }
+  void compute(double t, const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
+               double* log) override;
+  void advance(double dt) override;
+  void reset() override;
+
+ private:
+  struct Pushes {
+    Vec push, rho, coefficients, filtered, weight;
+    Mat side;
+    double potential = 0.0;
+  };
+  void pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d, Pushes& out) const;
+  double region_rho(const RegionSpec& r, const Vec& q) const;
+  Vec without_inward(Vec motion, const Pushes& pushes, bool band) const;
+  Vec resolved_rate(const Mat& J, const Reference& ref, const Vec& dx,
+                    const Pushes& pushes) const;
+  Vec damping(const Vec& z2) const;
+  Vec torque_image(const Vec& u) const;
+  Vec feedforward(const Reference& ref, const Vec& alpha1, const Vec& acc_filtered) const;
+
+  AFRBCSpec p_;
+  Eigen::Index n_, m_, r_, ri_, rows_ = 0;
+  int channels_ = 0;
+  bool dynamics_ = true;
+  // The state (AFRBCState).
+  double t_;
+  Mat theta_, side_;
+  Vec coef_, k_x_, alpha1_, alpha1_dot_, q_hat_, v_hat_, a_hat_, d_hat_;
+  double k_p_;
+  // What the last compute decided (AFRBCUpdate).
+  double u_t_ = 0.0, u_k_p_ = 0.0;
+  bool u_rate_ = false;
+  Mat u_theta_rate_, u_side_;
+  Vec u_coef_, u_k_x_, u_alpha1_, u_alpha1_dot_, u_q_hat_, u_v_hat_, u_a_hat_, u_d_hat_;
+};
+
+}  // namespace elcore
