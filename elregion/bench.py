@@ -12,7 +12,8 @@ controller (afrbc, region, dls), in one process:
 * ``pinocchio_us`` — median time of the Pinocchio calls such a step needs, done alone: the
   frame Jacobian and its time derivative (``computeJointJacobiansTimeVariation``,
   ``updateFramePlacement``, ``getFrameJacobian``, ``getFrameJacobianTimeVariation``) and the
-  terms M, C, G (``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``);
+  terms M, C, G (``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``); called
+  from Python on the ``python`` path, from C++ (the core's own Pinocchio) on ``compiled``;
 * ``ratio`` = step_us / pinocchio_us: how much Python adds on top;
 * ``realtime_factor`` — simulated seconds per wall second of a closed-loop run with full
   logging (default 20 s);
@@ -129,7 +130,7 @@ def _bench_case(config: str, preset: str, controller: str, *, steps: int, durati
         fast = compiled[0]
 
         def one(t: float, q: np.ndarray, dq: np.ndarray, state: Any, r: Any) -> float:
-            return fast.time_compute(q, dq, r.q_d, r.dq_d, r.ddq_d, r.p_d, r.R_d, r.dx_d,
+            return fast.time_compute(t, q, dq, r.q_d, r.dq_d, r.ddq_d, r.p_d, r.R_d, r.dx_d,
                                      r.ddx_d, 1) * 1e6
 
         for a in args[:200]:
@@ -148,7 +149,16 @@ def _bench_case(config: str, preset: str, controller: str, *, steps: int, durati
         pin.computeCoriolisMatrix(model, data, q, dq)
         pin.computeGeneralizedGravity(model, data, q)
 
-    pino = _time_calls(pinocchio_calls, [(a[1], a[2]) for a in args])
+    if compiled is None:
+        pino = _time_calls(pinocchio_calls, [(a[1], a[2]) for a in args])
+    else:  # the same calls made from C++, the floor of a compiled step
+        from elregion.core import arm_core
+
+        arm = arm_core(setup.model)
+        assert arm is not None  # the controller's core was built from it
+        for a in args[:200]:
+            arm.time_pinocchio(a[1], a[2], 1)
+        pino = [arm.time_pinocchio(a[1], a[2], 1) * 1e6 for a in args]
 
     full = dataclasses.replace(base, controller=controller, duration=duration)
     full_setup = build(full, preset)

@@ -1,10 +1,25 @@
 """The compiled core (``elregion._core``) and the choice between it and the Python reference.
 
-What the core computes today: the Pinocchio plant's integrator step — classic RK4 on the
-articulated-body algorithm of the true model, with the plant's viscous and smooth Coulomb
-friction at every stage (:class:`elregion.plants.pinocchio_plant.PinocchioPlant`). It is
-C++17 on Pinocchio's headers (nanobind, built by ``pip install .``); the Python code stays the
-readable reference that the tests compare the core against (``tests/test_core.py``).
+What the core computes (C++17 on Pinocchio's headers, nanobind, built by ``pip install .``;
+sources in ``src/``):
+
+* the Pinocchio plant's step — classic RK4 on the articulated-body algorithm of the true model,
+  with the plant's viscous and smooth Coulomb friction at every stage, τ_e in its window and
+  the hard joint stops (``src/plant.cpp``, ``src/loop.cpp``);
+* the built-in controllers' law — ``afrbc`` and ``region`` (``src/afrbc.cpp``, for the
+  configurations :mod:`elregion.controllers.afrbc.compiled` lists), ``dls``, ``pinv`` and
+  ``transpose`` (``src/controllers.cpp``), on the controller's own model (``src/arm.cpp``);
+* the closed loop of :func:`elregion.sim.simulate` with its logging, the GIL released
+  (``src/loop.cpp``): measurement noise drawn up front by numpy from the seed and passed in,
+  the measurement delay, both saturations, the divergence checks. Only the regions' ρ is
+  taken afterwards, in Python, from the logged states.
+
+The Python code stays the readable reference: every function of the core names the Python one
+it follows and does the same operations in the same order, and ``tests/test_core.py`` runs the
+bundled presets and many options through both paths (trajectories to 1e-9 rad, every metric to
+1e-9 relative). A controller registered from Python, a subclass that overrides ``compute``, the
+MuJoCo plant and a configuration the core does not cover run in the Python loop
+(:meth:`elregion.controllers.base.Controller.compiled` returns None for them).
 
 Which path runs is chosen by the environment variable ``ELREGION_CORE``:
 
@@ -29,7 +44,8 @@ import numpy as np
 
 from elregion.exceptions import ConfigError
 
-__all__ = ["CORE_ENV", "core_mode", "load_core", "plant_core"]
+__all__ = ["CORE_ENV", "arm_core", "core_mode", "load_core", "model_spec", "plant_core",
+           "supported"]
 
 CORE_ENV = "ELREGION_CORE"
 _MODES = ("auto", "python", "compiled")

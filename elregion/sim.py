@@ -12,6 +12,11 @@ up to that sample and says ``diverged``.
 :class:`SimulationResult`, which plots, HTML export and the CLI only read. The simulator knows
 no controller: it calls ``compute`` and ``advance`` (:mod:`elregion.controllers.base`) and
 records the channels the controller declares.
+
+Two implementations of the same loop: :func:`_python_loop`, the reference, and the compiled
+core's (:mod:`elregion.core`), which runs whenever the controller has a compiled counterpart
+(:meth:`~elregion.controllers.base.Controller.compiled`) and the plant is the compiled
+Pinocchio plant; both give the same result to rounding (``tests/test_core.py``).
 """
 
 from __future__ import annotations
@@ -29,13 +34,14 @@ from elregion.config import scenario_to_dict
 from elregion.controllers.base import Channel
 from elregion.core import arm_core, load_core
 from elregion.plants import PinocchioPlant, Plant, make_plant
+from elregion.plants.base import RUNAWAY_SPEED
 from elregion.plants.base import rk4 as _rk4  # noqa: F401  (its old home, for callers of _rk4)
 from elregion.singularity import SingularityMeasure
 from elregion.trajectories import ReferenceSamples, sample_reference
 
 __all__ = ["DIVERGENCE_SPEED", "SimulationResult", "simulate"]
 
-DIVERGENCE_SPEED = 1e4  # [rad/s]: a joint faster than this has left physics behind
+DIVERGENCE_SPEED = RUNAWAY_SPEED  # [rad/s]: a joint faster than this has left physics behind
 
 
 @dataclass(frozen=True)
@@ -350,9 +356,8 @@ def _compiled_loop(setup: Setup, stepper: Plant, steps: int, ref: ReferenceSampl
     last = int(out["last"])
     regions = setup.regions
     rho = np.full((steps + 1, len(regions)), np.nan)
-    for k in range(last + 1):  # the regions stay Python: ρ from the logged states
-        for i, region in enumerate(regions):
-            rho[k, i] = region.rho(out["q"][k])
+    for i, region in enumerate(regions):  # the regions stay Python: ρ from the logged states
+        rho[:last + 1, i] = region.rho_of_states(out["q"][:last + 1])
     return (out["q"], out["dq"], out["x"], out["p"], out["tau"], out["tau_cmd"], out["gravity"],
             out["s"], rot, rho, out["excess"], logs, bool(out["diverged"]),
             float(out["diverged_at"]) if out["diverged"] else None, last)

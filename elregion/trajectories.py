@@ -197,9 +197,21 @@ class ReferenceSamples:
 
 
 def sample_reference(robot: Robot, trajectory: JointTrajectory, t: np.ndarray) -> ReferenceSamples:
-    """The task-space reference of ``trajectory`` at the times ``t`` [s]."""
+    """The task-space reference of ``trajectory`` at the times ``t`` [s].
+
+    With the compiled core (:mod:`elregion.core`) the frame poses and task rates are computed
+    there; ``ELREGION_CORE=python`` runs the loop below, which the tests compare it with.
+    """
     q_d, dq_d, ddq_d = trajectory(t)
     k, m = len(t), robot.task.dim
+    from elregion.core import arm_core  # the compiled core, when it runs (elregion.core)
+
+    arm = arm_core(robot) if k > 1 else None
+    if arm is not None:  # the same calls as the loop below, in C++
+        out = arm.reference(q_d, dq_d, ddq_d)
+        return ReferenceSamples(np.asarray(t, dtype=float), q_d, dq_d, ddq_d, out["p_d"],
+                                out["R_d"].reshape(k, 3, 3), out["x_d"], out["dx_d"],
+                                out["ddx_d"])
     p_d, R_d = np.empty((k, 3)), np.empty((k, 3, 3))
     x_d, dx_d, ddx_d = np.empty((k, m)), np.empty((k, m)), np.empty((k, m))
     for i in range(k):

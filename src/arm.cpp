@@ -9,6 +9,7 @@
 #include <pinocchio/algorithm/rnea.hpp>
 #include <pinocchio/spatial.hpp>
 
+#include <chrono>
 #include <stdexcept>
 
 namespace elcore {
@@ -68,6 +69,21 @@ Vec ArmCore::gravity(const Vec& q) { return pin::computeGeneralizedGravity(model
 
 Vec ArmCore::forward_dynamics(const Vec& q, const Vec& dq, const Vec& tau) {
   return pin::aba(model_, data_, q, dq, tau, pin::Convention::LOCAL);
+}
+
+double ArmCore::time_pinocchio(const Vec& q, const Vec& dq, int repeats) {
+  const auto start = std::chrono::steady_clock::now();
+  for (int i = 0; i < repeats; ++i) {  // bench.py's pinocchio_calls
+    pin::computeJointJacobiansTimeVariation(model_, data_, q, dq);
+    pin::updateFramePlacement(model_, data_, frame_);
+    pin::getFrameJacobian(model_, data_, frame_, kLWA, J6_);
+    pin::getFrameJacobianTimeVariation(model_, data_, frame_, kLWA, dJ6_);
+    pin::crba(model_, data_, q, pin::Convention::LOCAL);
+    pin::computeCoriolisMatrix(model_, data_, q, dq);
+    pin::computeGeneralizedGravity(model_, data_, q);
+  }
+  const std::chrono::duration<double> took = std::chrono::steady_clock::now() - start;
+  return took.count() / repeats;
 }
 
 Vec ArmCore::coordinates() const {

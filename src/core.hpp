@@ -82,6 +82,8 @@ class ArmCore {
   void dynamics(const Vec& q, const Vec& dq);
   Vec gravity(const Vec& q);
   Vec forward_dynamics(const Vec& q, const Vec& dq, const Vec& tau);  // Robot.forward_dynamics
+  // Seconds per pass of the Pinocchio calls a control step needs (bench.py's floor), in C++.
+  double time_pinocchio(const Vec& q, const Vec& dq, int repeats);
 
   // Robot._coordinates and Robot.task_error at the last kinematics pass.
   Vec coordinates() const;

@@ -45,10 +45,13 @@ Vec nonnegative_impulse(const Mat& A, const Vec& b) {
   throw std::runtime_error("no impulse found for the joint stops");
 }
 
-// Plant._stop: q clamped to the limits, the velocity into them removed by an impulse.
-void stop(PlantCore& plant, const Vec& lower, const Vec& upper, Vec& q, Vec& v) {
+// Plant._stop: q clamped to the limits, the velocity into them removed by an impulse; a
+// runaway state (a joint faster than runaway, or NaN) keeps its velocity.
+void stop(PlantCore& plant, const Vec& lower, const Vec& upper, double runaway, Vec& q, Vec& v) {
   const Eigen::Index n = q.size();
   q = q.cwiseMax(lower).cwiseMin(upper);
+  for (Eigen::Index j = 0; j < n; ++j)
+    if (!(std::abs(v[j]) <= runaway)) return;
   std::vector<Eigen::Index> rows;
   std::vector<double> sign;
   bool into = false;
@@ -168,13 +171,16 @@ LoopLog run_loop(const LoopSpec& s, ControlCore& controller, PlantCore& plant, A
         const Vec over = (s.lower - q).cwiseMax(q - s.upper);
         if (over.allFinite() && over.maxCoeff() > 0.0) {  // NaN: the sim's divergence
           excess = excess.cwiseMax(over);
-          if (s.joint_limits) stop(plant, s.lower, s.upper, q, v);
+          if (s.joint_limits) stop(plant, s.lower, s.upper, s.divergence_speed, q, v);
         }
       }
     }
     log.excess.row(k + 1) = excess.transpose();
     controller.advance(s.dt);
-    const double speed = v.cwiseAbs().maxCoeff();
+    double speed = 0.0;  // numpy's max: NaN if any is NaN (Eigen's maxCoeff may skip it)
+    for (Eigen::Index j = 0; j < n; ++j)
+      speed = std::isnan(v[j]) || std::isnan(speed) ? std::numeric_limits<double>::quiet_NaN()
+                                                    : std::max(speed, std::abs(v[j]));
     if (!(std::isfinite(speed) && std::isfinite(q.sum())) || speed > s.divergence_speed) {
       log.diverged = true;
       log.diverged_at = (k + 1) * s.dt;

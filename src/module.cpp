@@ -111,6 +111,46 @@ NB_MODULE(_core, m) {
              return d;
            },
            "q"_a, "dq"_a, "p, R, x, J, J̇, M, C, G at (q, dq), as Robot.update")
+      .def("time_pinocchio",
+           [](ArmCore& a, const Vec& q, const Vec& dq, int repeats) {
+             if (q.size() != a.n() || dq.size() != a.n() || repeats < 1)
+               throw std::invalid_argument("q, dq: one value per joint; repeats ≥ 1");
+             nb::gil_scoped_release release;
+             return a.time_pinocchio(q, dq, repeats);
+           },
+           "q"_a, "dq"_a, "repeats"_a,
+           "seconds per pass of a control step's Pinocchio calls, timed in C++")
+      .def("reference",
+           [](ArmCore& a, const RowMat& q_d, const RowMat& dq_d, const RowMat& ddq_d) {
+             const Eigen::Index k = q_d.rows(), n = a.n(), m = a.m();
+             if (q_d.cols() != n || dq_d.rows() != k || dq_d.cols() != n ||
+                 ddq_d.rows() != k || ddq_d.cols() != n)
+               throw std::invalid_argument("q_d, dq_d, ddq_d: (k, n) each");
+             RowMat p_d(k, 3), R_d(k, 9), x_d(k, m), dx_d(k, m), ddx_d(k, m);
+             {
+               nb::gil_scoped_release release;
+               for (Eigen::Index i = 0; i < k; ++i) {  // trajectories.sample_reference
+                 const Vec q = q_d.row(i).transpose(), dq = dq_d.row(i).transpose();
+                 const Vec ddq = ddq_d.row(i).transpose();
+                 a.kinematics_dot(q, dq);
+                 p_d.row(i) = a.p.transpose();
+                 for (int r = 0; r < 3; ++r)
+                   for (int c = 0; c < 3; ++c) R_d(i, 3 * r + c) = a.R(r, c);
+                 x_d.row(i) = a.coordinates().transpose();
+                 dx_d.row(i) = (a.J * dq).transpose();
+                 ddx_d.row(i) = (a.J * ddq + a.dJ * dq).transpose();
+               }
+             }
+             nb::dict d;
+             d["p_d"] = std::move(p_d);
+             d["R_d"] = std::move(R_d);
+             d["x_d"] = std::move(x_d);
+             d["dx_d"] = std::move(dx_d);
+             d["ddx_d"] = std::move(ddx_d);
+             return d;
+           },
+           "q_d"_a, "dq_d"_a, "ddq_d"_a,
+           "the task-space reference of sampled joint references, as sample_reference")
       .def("task_error",
            [](ArmCore& a, const Vec& q, const Vec3& p_d, const Mat3& R_d) {
              a.kinematics(q);

@@ -53,8 +53,9 @@ def test_the_compiled_step_is_the_python_step(robot, monkeypatch, rng) -> None:
         np.testing.assert_allclose(v_c, v_py, rtol=1e-12, atol=1e-10)
 
 
-@pytest.mark.parametrize("config, preset", [("exo2dof", "default"), ("ur5", "stretch"),
-                                            ("panda", "reach")])
+@pytest.mark.parametrize("config, preset", [
+    pytest.param("exo2dof", "default", marks=pytest.mark.slow), ("ur5", "stretch"),
+    pytest.param("panda", "reach", marks=pytest.mark.slow)])
 def test_a_closed_loop_on_the_core_is_the_python_loop(config, preset, monkeypatch) -> None:
     sc, _ = load_scenario(config, preset)
     sc = apply_overrides(sc, {"duration": 0.3, "singularities.samples": 24})
@@ -113,14 +114,16 @@ def test_a_missing_extension_is_one_notice_then_python(monkeypatch, capsys) -> N
 
 
 # --------------------------------------------------------------------------- the baselines' loop
-def _bundled_presets() -> list[tuple[str, str]]:
+def _bundled_presets() -> list:
+    """Every bundled (config, preset); all but the reference case are slow tests."""
     from elregion.config import bundled_configs
     from elregion.yaml_reader import read_yaml
 
     out = []
     for name, path in sorted(bundled_configs().items()):
         presets = read_yaml(path).get("presets") or {}
-        out += [(name, preset) for preset in presets]
+        out += [pytest.param(name, preset, marks=() if (name, preset) == ("exo2dof", "default")
+                             else pytest.mark.slow) for preset in presets]
     return out
 
 
@@ -168,6 +171,7 @@ def test_every_preset_runs_the_same_on_the_compiled_loop(config, preset, control
     _same_run(*_both_paths(sc, preset, monkeypatch))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("config, preset", [("ur5", "stretch"), ("panda", "reach")])
 def test_pinv_runs_the_same_on_the_compiled_loop(config, preset, monkeypatch) -> None:
     sc, _ = load_scenario(config, preset)
@@ -246,22 +250,36 @@ def test_afrbc_runs_the_same_on_the_compiled_loop_or_says_why_not(config, preset
     _same_run(*_both_paths(sc, preset, monkeypatch))
 
 
+_SLOW = pytest.mark.slow
+
+
 @pytest.mark.parametrize("overrides", [
-    {"regions.tuning": "off"},
-    {"afrbc.K2": None, "afrbc.Lambda": None},
-    {"afrbc.alpha_dot": "filtered"},
-    {"afrbc.alpha1": "min_norm"}, {"afrbc.alpha1": "projected"}, {"afrbc.alpha1": "simple"},
-    {"afrbc.feedforward": "fuzzy"}, {"afrbc.feedforward": "nominal"},
-    {"afrbc.inputs": "q_dq"},
-    {"afrbc.boundary_layer": 0.0},
-    {"afrbc.velocity_filter": 0.0},
-    {"afrbc.position_bandwidth": float("inf")},
-    {"afrbc.torque_budget": False, "afrbc.torque_guard": False},
-    {"afrbc.error_rate": 0.0},
-    {"task_space.tune_kp": False, "task_space.tune_kx": False},
-    {"task_space.printed": True, "task_space.pull_max": float("inf")},
-    {"regions.pull_yields": False},
-    {"plant.delay": 2, "plant.armature": 0.02},
+    # Two runs in the default suite, each with several options off the default path ...
+    # (not K2 = κM̂ with the filtered α̇1 together: that arm chatters at its torque limit,
+    # 7000 N·m/s, and a change in the last bit of κ moves the Python run 3e-5 rad by 0.2 s)
+    {"afrbc.inputs": "q_dq", "afrbc.alpha_dot": "filtered", "plant.delay": 1},
+    {"afrbc.K2": None, "afrbc.Lambda": None, "regions.tuning": "off",
+     "task_space.tune_kp": False},
+    # ... and each option alone in the slow tests.
+    pytest.param({"regions.tuning": "off"}, marks=_SLOW),
+    pytest.param({"afrbc.K2": None, "afrbc.Lambda": None}, marks=_SLOW),
+    pytest.param({"afrbc.alpha_dot": "filtered"}, marks=_SLOW),
+    pytest.param({"afrbc.alpha1": "min_norm"}, marks=_SLOW),
+    pytest.param({"afrbc.alpha1": "projected"}, marks=_SLOW),
+    pytest.param({"afrbc.alpha1": "simple"}, marks=_SLOW),
+    pytest.param({"afrbc.feedforward": "fuzzy"}, marks=_SLOW),
+    pytest.param({"afrbc.feedforward": "nominal"}, marks=_SLOW),
+    pytest.param({"afrbc.inputs": "q_dq"}, marks=_SLOW),
+    pytest.param({"afrbc.boundary_layer": 0.0}, marks=_SLOW),
+    pytest.param({"afrbc.velocity_filter": 0.0}, marks=_SLOW),
+    pytest.param({"afrbc.position_bandwidth": float("inf")}, marks=_SLOW),
+    pytest.param({"afrbc.torque_budget": False, "afrbc.torque_guard": False}, marks=_SLOW),
+    pytest.param({"afrbc.error_rate": 0.0}, marks=_SLOW),
+    pytest.param({"task_space.tune_kp": False, "task_space.tune_kx": False}, marks=_SLOW),
+    pytest.param({"task_space.printed": True, "task_space.pull_max": float("inf")},
+                 marks=_SLOW),
+    pytest.param({"regions.pull_yields": False}, marks=_SLOW),
+    pytest.param({"plant.delay": 2, "plant.armature": 0.02}, marks=_SLOW),
 ], ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items()))
 def test_afrbc_options_run_the_same_on_the_compiled_loop(overrides, monkeypatch) -> None:
     sc, _ = load_scenario("exo2dof", "default")
@@ -269,6 +287,7 @@ def test_afrbc_options_run_the_same_on_the_compiled_loop(overrides, monkeypatch)
     _same_run(*_both_paths(sc, "default", monkeypatch))
 
 
+@pytest.mark.slow
 def test_the_paper_region_function_runs_the_same(monkeypatch) -> None:
     """f = 1/d² − 1/b² (``regions.normalized: false``), over its first 0.25 s.
 
@@ -290,3 +309,19 @@ def test_the_internal_region_and_its_task_region_run_the_same(monkeypatch) -> No
     python, compiled = _both_paths(sc, "default", monkeypatch)
     assert np.nanmin(python.rho[:, [k == "internal" for k in python.region_kinds]]) < 1.0
     _same_run(python, compiled)
+
+
+def test_the_sampled_reference_is_the_python_one(robot, monkeypatch) -> None:
+    from elregion.trajectories import JointTrajectory, sample_reference
+
+    t = np.linspace(0.0, 2.0, 41)
+    n = robot.n
+    trajectory = JointTrajectory(robot.q_home, 0.3 * (robot.sample_upper - robot.sample_lower),
+                                 np.full(n, 0.7), np.linspace(0.0, 1.0, n))
+    refs = {}
+    for mode in ("python", "compiled"):
+        monkeypatch.setenv(core.CORE_ENV, mode)
+        refs[mode] = sample_reference(robot, trajectory, t)
+    for name in ("p_d", "R_d", "x_d", "dx_d", "ddx_d"):
+        np.testing.assert_allclose(getattr(refs["compiled"], name), getattr(refs["python"], name),
+                                   rtol=1e-12, atol=1e-12, err_msg=name)

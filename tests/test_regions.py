@@ -237,3 +237,18 @@ def test_value_region_of_a_planar_3r_stretch(write_urdf) -> None:
     assert stretched and stretched[0].kind == "external"
     q = np.array([0.3, 0.05, -0.05])
     assert stretched[0].rho(q) == pytest.approx(math.hypot(0.05, 0.05) / 0.2, rel=1e-9)
+
+
+def test_rho_of_states_is_rho_at_every_state(rng) -> None:
+    from elregion.regions import JointLimitRegion, JointRegion
+
+    regions = [JointRegion(1, 0.0, 3, kind="external", radius=0.26),
+               JointRegion(2, np.pi, 3, kind="internal", radius=0.3),
+               JointRegion(0, 0.1, 3, kind="external", radius=0.2, revolute=False),
+               JointLimitRegion(0, -1.0, False, 3, radius=0.1),
+               JointLimitRegion(2, 2.5, True, 3, radius=0.1)]
+    qs = rng.uniform(-7.0, 7.0, size=(200, 3))
+    qs[:5, 2] = np.pi  # on the wrap's edge
+    for region in regions:
+        want = np.array([region.rho(q) for q in qs])
+        np.testing.assert_array_equal(region.rho_of_states(qs), want)

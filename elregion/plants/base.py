@@ -41,7 +41,12 @@ import numpy as np
 
 from elregion.params import PlantParams, per_joint
 
-__all__ = ["Plant", "PlantStep", "rk4"]
+__all__ = ["RUNAWAY_SPEED", "Plant", "PlantStep", "rk4"]
+
+RUNAWAY_SPEED = 1e4
+"""[rad/s]: a joint faster than this has left physics behind. A stop does not act on such a
+state (its impulse would be rounding on numbers of 1e100): the simulator reports the run as
+diverged (:data:`elregion.sim.DIVERGENCE_SPEED` is this value)."""
 
 
 class PlantStep(NamedTuple):
@@ -169,8 +174,14 @@ class Plant(ABC):
         return PlantStep(q, v, excess if excess is not self._zero else self._zero.copy())
 
     def _stop(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The inelastic stop: q clamped to the limits, the velocity into them removed."""
+        """The inelastic stop: q clamped to the limits, the velocity into them removed.
+
+        A runaway state (a joint faster than :data:`RUNAWAY_SPEED`, or not finite) keeps its
+        velocity: the run has diverged, and the simulator says so after the step.
+        """
         q = np.minimum(np.maximum(q, self.lower), self.upper)
+        if not float(np.abs(v).max()) <= RUNAWAY_SPEED:
+            return q, v
         at_lower, at_upper = q <= self.lower, q >= self.upper
         rows = np.flatnonzero(at_lower | at_upper)
         # Constraint j: s_j q̇_j ≥ 0 with s = +1 at a lower stop, −1 at an upper one.

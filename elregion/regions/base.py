@@ -99,6 +99,10 @@ class Region(ABC):
         """ρ(q) alone (a subclass may make it cheaper than :meth:`distance`)."""
         return self.distance(q)[0]
 
+    def rho_of_states(self, qs: np.ndarray) -> np.ndarray:
+        """ρ of every row of ``qs`` (shape (k, n)), shape (k,); the same values as :meth:`rho`."""
+        return np.array([self.rho(q) for q in qs])
+
     def inside(self, q: np.ndarray) -> bool:
         """Whether q lies inside the region (ρ < 1)."""
         return self.rho(q) < 1.0

@@ -51,6 +51,12 @@ class JointLimitRegion(Region):
             self.bound
         return max(gap, 0.0) / self.radius
 
+    def rho_of_states(self, qs: np.ndarray) -> np.ndarray:
+        """ρ of every row of ``qs``, vectorised."""
+        q = qs[:, self.joint]
+        gap = self.bound - q if self.upper else q - self.bound
+        return np.maximum(gap, 0.0) / self.radius
+
     def distance(self, q: np.ndarray) -> tuple[float, np.ndarray]:
         """ρ and ∂ρ/∂q (towards the inside of the range)."""
         grad = np.zeros(self.n)

@@ -69,6 +69,13 @@ class JointRegion(Region):
         """ρ = |q_j − c|/b alone."""
         return abs(self._offset(q)) / self.radius
 
+    def rho_of_states(self, qs: np.ndarray) -> np.ndarray:
+        """ρ of every row of ``qs``, vectorised (numpy's % is Python's: the same values)."""
+        d = qs[:, self.joint] - self.value
+        if self.revolute:
+            d = (d + math.pi) % (2 * math.pi) - math.pi
+        return np.abs(d) / self.radius
+
     def distance(self, q: np.ndarray) -> tuple[float, np.ndarray]:
         """ρ = |q_j − c|/b (wrapped for revolute joints) and ∂ρ/∂q."""
         d = self._offset(q)
