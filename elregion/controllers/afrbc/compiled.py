@@ -8,7 +8,8 @@ presets use and more: a non-redundant arm (n = m), regions around sets ``q_j = c
 limits, the ``off`` and ``region`` tunings, every α1 and feedforward choice, the per-joint
 approximator on q or (q, q̇), internal task-space regions, the torque budget and guard, and
 the measurement filter. Not (yet) in the core: redundant arms (the null-space projection),
-regions around coupled or several-joint sets (a kinematic Hessian per sample), Tables I/II
+regions around a set known only through the singularity measure (``MeasureRegion``: a
+kinematic Hessian per sample) or several joints' values (``ValueRegion``), Tables I/II
 (``regions.tuning: tables``) and the ``full`` approximator.
 """
 
