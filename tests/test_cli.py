@@ -158,9 +158,11 @@ def test_bench_json_schema(tmp_path) -> None:
     assert main(["bench", "--robots", "exo2dof", "--controllers", "dls,afrbc", "--steps", "50",
                  "--duration", "0.2", "--json", str(out)]) == 0
     data = json.loads(out.read_text())
-    assert [c["controller"] for c in data["cases"]] == ["dls", "afrbc"]
+    # Both paths for each controller the compiled core runs (the exoskeleton's dls and afrbc).
+    assert [(c["controller"], c["path"]) for c in data["cases"]] == [
+        ("dls", "python"), ("dls", "compiled"), ("afrbc", "python"), ("afrbc", "compiled")]
     for case in data["cases"]:
-        assert set(case) >= {"robot", "controller", "step_us", "pinocchio_us", "ratio",
+        assert set(case) >= {"robot", "controller", "path", "step_us", "pinocchio_us", "ratio",
                              "realtime_factor"}
         assert case["step_us"] > 0 and case["pinocchio_us"] > 0
         assert case["ratio"] == pytest.approx(case["step_us"] / case["pinocchio_us"], rel=0.02)
