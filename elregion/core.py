@@ -44,8 +44,8 @@ import numpy as np
 
 from elregion.exceptions import ConfigError
 
-__all__ = ["CORE_ENV", "arm_core", "core_mode", "load_core", "model_spec", "plant_core",
-           "supported"]
+__all__ = ["CORE_ENV", "arm_core", "controller_core", "core_mode", "load_core", "model_spec",
+           "plant_core", "supported"]
 
 CORE_ENV = "ELREGION_CORE"
 _MODES = ("auto", "python", "compiled")
@@ -157,3 +157,19 @@ def arm_core(robot: Any) -> Any | None:
                         np.asarray(frame.placement.translation, dtype=float),
                         np.asarray(robot._scaled_selection, dtype=float),
                         robot.task.kind == "pose")
+
+
+def controller_core(ctrl: Any, implemented: type) -> tuple[ModuleType, Any] | None:
+    """The core module and the core's copy of ``ctrl.model``, if the core may run ``ctrl``.
+
+    None when ``type(ctrl)`` replaces ``compute`` or ``advance`` of ``implemented`` (the class
+    whose law the core implements: a subclass with its own law runs in Python), when the core
+    does not run, or when it cannot rebuild the model.
+    """
+    own = type(ctrl)
+    if any(getattr(own, name) is not getattr(implemented, name)
+           for name in ("compute", "advance")):
+        return None
+    arm = arm_core(ctrl.model)
+    core = load_core()
+    return None if arm is None or core is None else (core, arm)

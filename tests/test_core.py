@@ -161,16 +161,6 @@ def _same_run(a, b, *, atol: float = 1e-9) -> None:
             assert mb[key] == value, key
 
 
-@pytest.mark.parametrize("config, preset", _bundled_presets())
-@pytest.mark.parametrize("controller", ["dls", "transpose"])
-def test_every_preset_runs_the_same_on_the_compiled_loop(config, preset, controller,
-                                                         monkeypatch) -> None:
-    sc, _ = load_scenario(config, preset)
-    sc = apply_overrides(sc, {"controller": controller, "duration": 0.25,
-                              "singularities.samples": 24})
-    _same_run(*_both_paths(sc, preset, monkeypatch))
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("config, preset", [("ur5", "stretch"), ("panda", "reach")])
 def test_pinv_runs_the_same_on_the_compiled_loop(config, preset, monkeypatch) -> None:
@@ -231,11 +221,13 @@ def test_the_arm_terms_are_the_python_terms(robot, monkeypatch, rng) -> None:
                                        err_msg=name)
 
 
-# --------------------------------------------------------------------------- AFRBC in the core
+# ------------------------------------------------------ every preset, and AFRBC in the core
 @pytest.mark.parametrize("config, preset", _bundled_presets())
-@pytest.mark.parametrize("controller", ["afrbc", "region"])
-def test_afrbc_runs_the_same_on_the_compiled_loop_or_says_why_not(config, preset, controller,
-                                                                  monkeypatch) -> None:
+@pytest.mark.parametrize("controller", ["afrbc", "region", "dls", "transpose"])
+def test_every_preset_runs_the_same_on_the_compiled_loop_or_says_why_not(config, preset,
+                                                                         controller,
+                                                                         monkeypatch) -> None:
+    """dls and transpose run compiled everywhere; afrbc/region where the core covers them."""
     from elregion.controllers.afrbc.compiled import unsupported
 
     sc, _ = load_scenario(config, preset)
@@ -243,7 +235,7 @@ def test_afrbc_runs_the_same_on_the_compiled_loop_or_says_why_not(config, preset
                               "singularities.samples": 24})
     monkeypatch.setenv(core.CORE_ENV, "compiled")
     setup = build(sc, preset)
-    why = unsupported(setup.controller)
+    why = unsupported(setup.controller) if controller in ("afrbc", "region") else None
     if why is not None:  # the Python loop runs it: nothing compiled to compare
         assert setup.controller.compiled() is None
         return

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from elregion.controllers.base import Channel, Controller, Output
-from elregion.core import arm_core, load_core
+from elregion.core import controller_core
 from elregion.params import DLSParams
 from elregion.robot import Robot
 from elregion.trajectories import Reference
@@ -57,14 +57,11 @@ class InverseJacobianControl(Controller):
 
     def compiled(self) -> tuple[Any, tuple[str, ...]] | None:
         """The same law in the compiled core (src/controllers.cpp), or None."""
-        if type(self).compute is not InverseJacobianControl.compute:
+        found = controller_core(self, InverseJacobianControl)
+        if found is None:
             return None
-        arm = arm_core(self.model)
-        if arm is None:
-            return None
+        core, arm = found
         p = self.p
-        core = load_core()
-        assert core is not None  # arm_core found it
         return core.InverseJacobianCore(arm, p.kp, p.kd, p.sigma_threshold, p.lambda_max,
                                         p.posture_gain, p.joint_damping, self.damped), \
             tuple(_CHANNELS)

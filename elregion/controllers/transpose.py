@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from elregion.controllers.base import Controller, Output
-from elregion.core import arm_core, load_core
+from elregion.core import controller_core
 from elregion.params import TransposeParams
 from elregion.robot import Robot
 from elregion.trajectories import Reference
@@ -39,13 +39,10 @@ class TransposeControl(Controller):
 
     def compiled(self) -> tuple[Any, tuple[str, ...]] | None:
         """The same law in the compiled core (src/controllers.cpp), or None."""
-        if type(self).compute is not TransposeControl.compute:
+        found = controller_core(self, TransposeControl)
+        if found is None:
             return None
-        arm = arm_core(self.model)
-        if arm is None:
-            return None
-        core = load_core()
-        assert core is not None  # arm_core found it
+        core, arm = found
         p = self.p
         return core.TransposeCore(arm, p.kp, p.kd, p.joint_damping), ()
 

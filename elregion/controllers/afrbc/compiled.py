@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from elregion.core import arm_core, load_core
+from elregion.core import controller_core
 from elregion.fuzzy import RegionTuner, kp_system, kx_system
 from elregion.fuzzy.rules import RuleBase
 from elregion.regions import JointLimitRegion, JointRegion
@@ -61,12 +61,12 @@ def _rule_base(core: Any, system: RuleBase) -> Any:
 
 def afrbc_core(ctrl: Any) -> tuple[Any, tuple[str, ...]] | None:
     """The core's AFRBC for ``ctrl`` and the channels it logs, or None (see the docstring)."""
-    if unsupported(ctrl) is not None:
+    from elregion.controllers.afrbc.controller import AFRBC  # it imports this module lazily
+
+    found = None if unsupported(ctrl) is not None else controller_core(ctrl, AFRBC)
+    if found is None:
         return None
-    arm = arm_core(ctrl.model)
-    core = load_core()
-    if arm is None or core is None:
-        return None
+    core, arm = found
     rp, tp, p, n = ctrl.rp, ctrl.tp, ctrl.p, ctrl.model.n
     s = core.AFRBCSpec()
     s.w_A = float(ctrl.w_A)

@@ -206,8 +206,6 @@ class AFRBC(Controller):
 
     def compiled(self) -> tuple[Any, tuple[str, ...]] | None:
         """The same law in the compiled core (src/afrbc.cpp), or None (see :mod:`.compiled`)."""
-        if type(self).compute is not AFRBC.compute or type(self).advance is not AFRBC.advance:
-            return None
         from elregion.controllers.afrbc.compiled import afrbc_core
 
         return afrbc_core(self)
