@@ -30,7 +30,7 @@ endif()
 
 # NOMINSIZE: nanobind would add -Os (after -O2), which slows Eigen and Pinocchio several-fold.
 nanobind_add_module(_core NOMINSIZE NB_STATIC src/module.cpp src/plant.cpp src/arm.cpp
-                    src/controllers.cpp src/loop.cpp src/afrbc.cpp)
+                    src/controllers.cpp src/loop.cpp src/afrbc.cpp src/measure.cpp)
 target_include_directories(_core SYSTEM PRIVATE "${CMEEL_PREFIX}/include"
                            "${CMEEL_PREFIX}/include/eigen3")
 # Pinocchio's own interface definitions (its boost::variant of joints is sized by these).

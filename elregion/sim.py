@@ -188,7 +188,7 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     noise_dq = rng.normal(scale=plant.noise_dq, size=(steps + 1, n)) if plant.noise_dq else None
     regions = setup.regions
     start = time.perf_counter()
-    logged = _compiled_loop(setup, stepper, steps, ref, noise_q, noise_dq)
+    logged = _compiled_loop(setup, stepper, steps, ref, noise_q, noise_dq, progress)
     if logged is None:
         logged = _python_loop(setup, stepper, steps, ref, noise_q, noise_dq, progress)
     log_q, log_dq, log_x, log_p, log_tau, log_cmd, log_g, log_s, log_rot, log_rho, log_excess, \
@@ -317,12 +317,16 @@ def _python_loop(setup: Setup, stepper: Plant, steps: int, ref: ReferenceSamples
 
 
 def _compiled_loop(setup: Setup, stepper: Plant, steps: int, ref: ReferenceSamples,
-                   noise_q: np.ndarray | None, noise_dq: np.ndarray | None) -> tuple | None:
+                   noise_q: np.ndarray | None, noise_dq: np.ndarray | None,
+                   progress: Callable[[int, int], None] | None = None) -> tuple | None:
     """The closed loop run in the compiled core (src/loop.cpp), or None if it cannot run there.
 
     None when the controller or the plant has no compiled counterpart (:mod:`elregion.core`).
     It computes what :func:`_python_loop` computes, operation for operation (the tests hold
     both to 1e-9), with the GIL released; the regions' ρ is then taken from the logged states.
+    Every 1000 samples it takes the GIL to let a Ctrl-C through (a KeyboardInterrupt raised from
+    inside the run) and to call ``progress(k, steps)``; an exception ``progress`` raises ends the
+    run and is raised here.
     """
     compiled = setup.controller.compiled()
     if compiled is None or not isinstance(stepper, PinocchioPlant) or stepper.core is None:
@@ -342,7 +346,8 @@ def _compiled_loop(setup: Setup, stepper: Plant, steps: int, ref: ReferenceSampl
         None if window is None else (float(window[0]), float(window[1])),
         empty if noise_q is None else noise_q, empty if noise_dq is None else noise_dq,
         ref.q_d, ref.dq_d, ref.ddq_d, ref.p_d, ref.R_d.reshape(len(ref.t), 9), ref.dx_d,
-        ref.ddx_d, SingularityMeasure(robot, setup.report.measure).kind, DIVERGENCE_SPEED)
+        ref.ddx_d, SingularityMeasure(robot, setup.report.measure).kind, DIVERGENCE_SPEED,
+        progress)
     info = setup.controller.channels
     logs, column = {}, 0
     for name in names:  # the core's columns, channel after channel, each flattened

@@ -105,7 +105,7 @@ AFRBCCore::AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec)
   m_ = arm_->m();
   r_ = static_cast<Eigen::Index>(p_.regions.size());
   ri_ = static_cast<Eigen::Index>(p_.task_regions.size());
-  if (n_ != m_) throw std::invalid_argument("the compiled AFRBC is for n = m (not redundant)");
+  redundant_ = n_ > m_;
   auto need = [&](const Vec& v, Eigen::Index size, const char* name) {
     if (v.size() != size) throw std::invalid_argument(std::string("AFRBC spec: ") + name +
                                                       " has the wrong size");
@@ -115,8 +115,20 @@ AFRBCCore::AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec)
   need(p_.torque_limit, n_, "torque_limit");
   if (p_.has_budget) need(p_.budget, n_, "budget");
   if (p_.mp < 1 || p_.mp > m_) throw std::invalid_argument("AFRBC spec: mp out of range");
-  for (const auto& r : p_.regions)
-    if (r.joint < 0 || r.joint >= n_) throw std::invalid_argument("region joint out of range");
+  for (const auto& r : p_.regions) {
+    if (r.shape < 0 || r.shape > 3) throw std::invalid_argument("region shape out of range");
+    if (r.shape <= 1 && (r.joint < 0 || r.joint >= n_))
+      throw std::invalid_argument("region joint out of range");
+    if (r.joints.size() != r.values.size() || (r.shape == 2 && r.joints.empty()) ||
+        (r.shape == 2 && r.revolutes.size() != r.joints.size()))
+      throw std::invalid_argument("region joints: one value (and one revolute flag) each");
+    for (int j : r.joints)
+      if (j < 0 || j >= n_) throw std::invalid_argument("region joint out of range");
+    if (r.shape == 3 && !(r.s_b > 0.0)) throw std::invalid_argument("region s_b must be > 0");
+    if (r.shape == 3 && r.measure != "abs_det" && r.measure != "sigma_min" &&
+        r.measure != "manipulability")
+      throw std::invalid_argument("unknown singularity measure " + r.measure);
+  }
   for (const auto& r : p_.task_regions) need(r.center, p_.mp, "task region centre");
   if (p_.fuzzy) {
     need(p_.basis_lo, n_, "basis_lo");
@@ -174,18 +186,103 @@ void AFRBCCore::advance(double dt) {
   d_hat_ = u_d_hat_;
 }
 
-double AFRBCCore::region_rho(const RegionSpec& r, const Vec& q) const {
-  if (r.limit) {
-    const double gap = r.upper ? r.value - q[r.joint] : q[r.joint] - r.value;
-    return std::max(gap, 0.0) / r.radius;
+double AFRBCCore::region_rho(const RegionSpec& r, const Vec& q, const Mat* J) const {
+  switch (r.shape) {
+    case 1: {  // JointLimitRegion.rho
+      const double gap = r.upper ? r.value - q[r.joint] : q[r.joint] - r.value;
+      return std::max(gap, 0.0) / r.radius;
+    }
+    case 0: {  // JointRegion.rho
+      const double d = q[r.joint] - r.value;
+      return std::abs(r.revolute ? wrap(d) : d) / r.radius;
+    }
+    case 2: {  // ValueRegion.rho
+      double ss = 0.0;
+      for (std::size_t i = 0; i < r.joints.size(); ++i) {
+        const double d0 = q[r.joints[i]] - r.values[i];
+        const double d = r.revolutes[i] ? wrap(d0) : d0;
+        ss += d * d;
+      }
+      return std::sqrt(ss) / r.radius;
+    }
+    default: {  // MeasureRegion.rho: s with the factors of the q_j = c sets divided out
+      double s = measure_of(r.measure, J ? *J : arm_->jacobian_at(q));
+      for (std::size_t i = 0; i < r.joints.size(); ++i) {
+        const double h = std::abs(2.0 * std::sin(0.5 * (q[r.joints[i]] - r.values[i])));
+        if (h < 1e-6) {
+          Vec grad;
+          return measure_distance(r, q, grad);
+        }
+        s /= h;
+      }
+      return s / r.s_b;
+    }
   }
-  const double d = q[r.joint] - r.value;
-  return std::abs(r.revolute ? wrap(d) : d) / r.radius;
+}
+
+// MeasureRegion.distance (its _deflated): s_c and ∂s_c/∂q, a hair beside a q_j = c set.
+double AFRBCCore::measure_distance(const RegionSpec& r, const Vec& q_in, Vec& grad) const {
+  Vec q = q_in;
+  for (std::size_t i = 0; i < r.joints.size(); ++i) {
+    const int j = r.joints[i];
+    const double c = r.values[i];
+    const double d = wrap(q_in[j] - c);
+    if (std::abs(d) < 1e-6) q[j] = c + (d >= 0 ? 1e-6 : -1e-6);
+  }
+  double s = arm_->measure_and_gradient(r.measure, q, grad);
+  for (std::size_t i = 0; i < r.joints.size(); ++i) {
+    const int j = r.joints[i];
+    const double half = 0.5 * (q[j] - r.values[i]);
+    const double sn = std::sin(half);
+    const double h = std::abs(2.0 * sn);
+    const double dh = (sn > 0 ? 1.0 : (sn < 0 ? -1.0 : 0.0)) * std::cos(half);
+    const double s_new = s / h;
+    grad = grad / h;
+    grad[j] -= s_new * dh / h;
+    s = s_new;
+  }
+  grad = grad / r.s_b;
+  return s / r.s_b;
+}
+
+double AFRBCCore::region_distance(const RegionSpec& r, const Vec& q, Vec& grad) const {
+  grad = Vec::Zero(n_);
+  switch (r.shape) {
+    case 1:  // JointLimitRegion.distance
+      grad[r.joint] = (r.upper ? -1.0 : 1.0) / r.radius;
+      return region_rho(r, q, nullptr);
+    case 0: {  // JointRegion.distance
+      const double d0 = q[r.joint] - r.value;
+      const double d = r.revolute ? wrap(d0) : d0;
+      grad[r.joint] = (d >= 0 ? 1.0 : -1.0) / r.radius;
+      return std::abs(d) / r.radius;
+    }
+    case 2: {  // ValueRegion.distance: along q_D − c_D (+q_D at the set itself)
+      Vec d(static_cast<Eigen::Index>(r.joints.size()));
+      for (std::size_t i = 0; i < r.joints.size(); ++i) {
+        const double d0 = q[r.joints[i]] - r.values[i];
+        d[static_cast<Eigen::Index>(i)] = r.revolutes[i] ? wrap(d0) : d0;
+      }
+      double ss = 0.0;
+      for (Eigen::Index i = 0; i < d.size(); ++i) ss += d[i] * d[i];
+      const double norm = std::sqrt(ss);
+      if (norm > 1e-15) {
+        for (std::size_t i = 0; i < r.joints.size(); ++i)
+          grad[r.joints[i]] = d[static_cast<Eigen::Index>(i)] / (norm * r.radius);
+      } else {
+        grad[r.joints[0]] = 1.0 / r.radius;
+      }
+      return norm / r.radius;
+    }
+    default:
+      return measure_distance(r, q, grad);
+  }
 }
 
 void AFRBCCore::pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d,
                        Pushes& out) const {
   out.push = Vec::Zero(n_);
+  out.full = Vec::Zero(p_.full_external ? n_ : 0);
   out.rho = Vec(r_);
   out.coefficients = Vec::Ones(r_);
   out.filtered = coef_;
@@ -195,31 +292,27 @@ void AFRBCCore::pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d,
   const int N = p_.N;
   for (Eigen::Index i = 0; i < r_; ++i) {
     const RegionSpec& reg = p_.regions[i];
-    const double rho_i = region_rho(reg, q);
+    // ρ alone first (cheap; a measure's gradient, a kinematic Hessian, only inside). The arm's
+    // J is at this q: the same calls as Robot.jacobian(q), so the same numbers.
+    const double rho_i = region_rho(reg, q, &arm_->J);
     out.rho[i] = rho_i;
     if (rho_i >= 1.0) continue;
     if (reg.passable) {  // pass_weight of the reference's own ρ
-      const double x = (region_rho(reg, q_d) - 1.0) / p_.pass_band;
+      const double x = (region_rho(reg, q_d, nullptr) - 1.0) / p_.pass_band;
       out.weight[i] = x <= 0.0 ? 0.0 : (x >= 1.0 ? 1.0 : x * x * (3.0 - 2.0 * x));
       if (out.weight[i] == 0.0) continue;
     }
     // Region.geometry: ρ, ∂ρ/∂q (the side kept near the set) and the approach rate.
-    Vec grad = Vec::Zero(n_);
-    if (reg.limit) {
-      grad[reg.joint] = (reg.upper ? -1.0 : 1.0) / reg.radius;
-    } else {
-      const double d0 = q[reg.joint] - reg.value;
-      const double d = reg.revolute ? wrap(d0) : d0;
-      grad[reg.joint] = (d >= 0 ? 1.0 : -1.0) / reg.radius;
-    }
+    Vec grad;
+    const double rho_g = region_distance(reg, q, grad);
     const Vec side_i = side_.row(i).transpose();
-    if (rho_i < p_.side_band && dot(grad, side_i) < 0.0) grad = -grad;
+    if (rho_g < p_.side_band && dot(grad, side_i) < 0.0) grad = -grad;
     const double approach = -reg.radius * dot(grad, dq);
     double raw;
     if (reg.tuner == 0) {
       raw = reg.fixed;
     } else {
-      const double x = (rho_i * (1.0 + p_.push_margin) - p_.tuning_lo) / p_.tuning_span;
+      const double x = (rho_g * (1.0 + p_.push_margin) - p_.tuning_lo) / p_.tuning_span;
       const double xc = x > 0.0 ? x : 0.0;
       const RuleBase2& sys = reg.tuner == 1 ? p_.tuner_external : p_.tuner_internal;
       raw = xc >= 1.0 ? p_.tuner_out_min : sys(xc, approach);
@@ -229,7 +322,7 @@ void AFRBCCore::pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d,
     out.side.row(i) = grad.transpose();
     // region_push: factor · ∂ρ/∂q, capped, and the potential.
     const double c = out.weight[i] * coef;
-    const double r = std::max(rho_i, 1e-12);
+    const double r = std::max(rho_g, 1e-12);
     const double f = reg.scale * (1.0 / (r * r) - 1.0);
     if (f <= 0.0) continue;
     const double fn1 = std::pow(f, N - 1);
@@ -240,7 +333,8 @@ void AFRBCCore::pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d,
     const double norm = std::sqrt(dot(g, g));
     const double cap = out.weight[i] * p_.push_max;
     if (norm > cap) g = g * (cap / norm);
-    out.push += g;
+    if (p_.full_external && reg.external) out.full += g;
+    else out.push += g;
     out.potential += potential;
   }
 }
@@ -299,8 +393,13 @@ Vec AFRBCCore::resolved_rate(const Mat& J, const Reference& ref, const Vec& dx,
     w = JJt.partialPivLu().solve(target);
   }
   const Mat rates = J.transpose() * w;
-  if (!correct) return rates.col(0);
-  return rates.col(0) + without_inward(rates.col(1), pushes, false);
+  Vec v0 = rates.col(0);
+  if (correct) v0 = v0 + without_inward(rates.col(1), pushes, false);
+  if (redundant_) {  // + the null-space part of q̇_d (JJᵀ as damped above)
+    const Mat JpJ = J.transpose() * JJt.partialPivLu().solve(J);
+    v0 = (v0 + ref.dq_d) - JpJ * ref.dq_d;
+  }
+  return v0;
 }
 
 Vec AFRBCCore::damping(const Vec& z2) const {
@@ -509,6 +608,13 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   }
 
   Vec push_part = pu.push;
+  if (redundant_) {  // the push and the posture through the task's null space
+    Mat JJt = J * J.transpose();
+    JJt.diagonal().array() += p_.null_damping * p_.null_damping;
+    const Mat N_proj = Mat::Identity(n_, n_) - J.transpose() * JJt.partialPivLu().solve(J);
+    push_part = N_proj * (pu.push + p_.posture_gain * (q - ref.q_d));
+    if (p_.full_external) push_part = push_part + pu.full;
+  }
   if (p_.yield) task_term = -without_inward(-task_term, pu, true);
   Vec v0;
   const bool has_v0 = p_.alpha1 == 2 || p_.alpha1 == 3;
@@ -623,7 +729,7 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   for (Eigen::Index k = 0; k < rows_; ++k)
     for (Eigen::Index j = 0; j < n_; ++j) th2 += theta_(k, j) * theta_(k, j);
   *out++ = std::sqrt(th2);
-  *out++ = std::sqrt(dot(pu.push, pu.push));
+  *out++ = std::sqrt(dot(pu.push, pu.push) + (p_.full_external ? dot(pu.full, pu.full) : 0.0));
   *out++ = pu.potential + pull_potential;
   for (Eigen::Index j = 0; j < n_; ++j) *out++ = z2[j];
   for (Eigen::Index j = 0; j < n_; ++j) *out++ = A1[j];

@@ -4,6 +4,7 @@
 
 #include "core.hpp"
 
+#include <string>
 #include <vector>
 
 namespace elcore {
@@ -23,14 +24,24 @@ struct RuleBase2 {
   double operator()(double a, double b) const;
 };
 
-// One joint-space region of the push: a set q_j = c (elregion.regions.singular.JointRegion)
-// or a joint limit's band (elregion.regions.limits.JointLimitRegion).
+// One joint-space region of the push (elregion.regions): its shape is
+//  0  a set q_j = c (JointRegion): joint, value, revolute;
+//  1  a joint limit's band (JointLimitRegion): joint, value (the limit), upper;
+//  2  a set q_D = c_D (ValueRegion): joints, values, revolutes;
+//  3  coupled sets on the singularity measure (MeasureRegion): measure, s_b, and in joints and
+//     values the sets q_j = c whose factors are divided out of |det J|.
 struct RegionSpec {
-  bool limit = false;
+  int shape = 0;
   int joint = 0;
-  double value = 0.0;    // c, or the limit
-  bool upper = false;    // a limit: the upper one
-  bool revolute = true;  // a set: its distance wrapped
+  double value = 0.0;
+  bool upper = false;
+  bool revolute = true;
+  std::vector<int> joints;
+  std::vector<double> values;
+  std::vector<bool> revolutes;
+  std::string measure;
+  double s_b = 1.0;
+  bool external = false;  // an external set's region (it may push in the full joint space)
   double radius = 1.0, scale = 1.0;
   int tuner = 0;         // 0: the fixed coefficient, 1: the external, 2: the internal tuner
   double fixed = 1.0;
@@ -54,6 +65,9 @@ struct AFRBCSpec {
   double push_band = 0.05, push_margin = 0.05;
   // The regions' push (RegionPushes).
   std::vector<RegionSpec> regions;
+  // A redundant arm (n > m): the push and the posture act through the task's null space.
+  double null_damping = 0.01, posture_gain = 0.0;
+  bool full_external = false;  // external regions push in the full joint space
   double side_band = 0.0, alpha_s = 2.0, push_max = 1e300, pass_band = 0.5;
   int N = 2;
   double tuning_lo = 1.0, tuning_span = 0.05, tuning_filter = 0.0;
@@ -93,12 +107,16 @@ class AFRBCCore : public ControlCore {
 
  private:
   struct Pushes {
-    Vec push, rho, coefficients, filtered, weight;
+    Vec push, full, rho, coefficients, filtered, weight;
     Mat side;
     double potential = 0.0;
   };
   void pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d, Pushes& out) const;
-  double region_rho(const RegionSpec& r, const Vec& q) const;
+  // Region.rho at q; J: the task Jacobian at q if known (else computed when needed).
+  double region_rho(const RegionSpec& r, const Vec& q, const Mat* J) const;
+  // Region.distance: ρ and ∂ρ/∂q.
+  double region_distance(const RegionSpec& r, const Vec& q, Vec& grad) const;
+  double measure_distance(const RegionSpec& r, const Vec& q, Vec& grad) const;
   Vec without_inward(Vec motion, const Pushes& pushes, bool band) const;
   Vec resolved_rate(const Mat& J, const Reference& ref, const Vec& dx,
                     const Pushes& pushes) const;
@@ -109,7 +127,7 @@ class AFRBCCore : public ControlCore {
   AFRBCSpec p_;
   Eigen::Index n_, m_, r_, ri_, rows_ = 0;
   int channels_ = 0;
-  bool dynamics_ = true;
+  bool dynamics_ = true, redundant_ = false;
   // The state (AFRBCState).
   double t_;
   Mat theta_, side_;

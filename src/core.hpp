@@ -5,7 +5,8 @@
 // and tests/test_core.py requires both paths to agree.
 //
 // Split into translation units so that a change recompiles only its own part: plant.cpp (the
-// articulated-body algorithm), arm.cpp (kinematics, inertia, Coriolis, gravity), controllers.cpp
+// articulated-body algorithm), arm.cpp (kinematics, inertia, Coriolis, gravity), measure.cpp (the
+// kinematic Hessian and the measure's gradient), afrbc.cpp (AFRBC), controllers.cpp
 // and loop.cpp (Eigen only), module.cpp (the Python bindings).
 #pragma once
 
@@ -13,6 +14,7 @@
 
 #include <Eigen/Dense>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -81,6 +83,12 @@ class ArmCore {
   // M (both triangles), C and G at (q, dq) (the dynamics part of Robot.update).
   void dynamics(const Vec& q, const Vec& dq);
   Vec gravity(const Vec& q);
+  // Robot.jacobian(q): the task Jacobian at q alone (the members p, R, J are left as they were).
+  Mat jacobian_at(const Vec& q);
+  // Robot.jacobian_and_hessian(q): J and H[k] = ∂J/∂q_k, each (m, n) (measure.cpp).
+  void jacobian_and_hessian(const Vec& q, Mat& J, std::vector<Mat>& H);
+  // SingularityMeasure.value_and_gradient(q) of the measure `kind` (measure.cpp).
+  double measure_and_gradient(const std::string& kind, const Vec& q, Vec& grad);
   Vec forward_dynamics(const Vec& q, const Vec& dq, const Vec& tau);  // Robot.forward_dynamics
   // Seconds per pass of the Pinocchio calls a control step needs (bench.py's floor), in C++.
   double time_pinocchio(const Vec& q, const Vec& dq, int repeats);
@@ -178,6 +186,11 @@ struct LoopSpec {
   RowMat q_d, dq_d, ddq_d, p_d, R_d, dx_d, ddx_d;  // the reference at every sample
   std::string measure;                 // abs_det, sigma_min or manipulability
   double divergence_speed = 1e4;
+  // Called with the sample k every `check_every` samples (with the GIL released, Python's signal
+  // handlers cannot run until asked; the progress bar is shown from here): true ends the run
+  // where it is (a Ctrl-C). Empty: never called.
+  std::function<bool(int)> interrupted;
+  int check_every = 1000;
 };
 
 struct LoopLog {
@@ -186,6 +199,7 @@ struct LoopLog {
   bool diverged = false;
   double diverged_at = 0.0;
   int last = 0;  // the last logged sample
+  bool interrupted = false;
 };
 
 // The closed loop of elregion.sim.simulate: controller, saturation, logging, plant step.

@@ -120,6 +120,11 @@ LoopLog run_loop(const LoopSpec& s, ControlCore& controller, PlantCore& plant, A
   log.last = steps;
   controller.reset();
   for (int k = 0; k <= steps; ++k) {
+    if (s.interrupted && k % s.check_every == 0 && k > 0 && s.interrupted(k)) {
+      log.interrupted = true;
+      log.last = k - 1;
+      break;
+    }
     const double tk = k * s.dt;
     log.q.row(k) = q.transpose();
     log.dq.row(k) = v.transpose();

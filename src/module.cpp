@@ -151,6 +151,28 @@ NB_MODULE(_core, m) {
            },
            "q_d"_a, "dq_d"_a, "ddq_d"_a,
            "the task-space reference of sampled joint references, as sample_reference")
+      .def("jacobian_and_hessian",
+           [](ArmCore& a, const Vec& q) {
+             if (q.size() != a.n()) throw std::invalid_argument("q needs one value per joint");
+             Mat J;
+             std::vector<Mat> H;
+             a.jacobian_and_hessian(q, J, H);
+             RowMat flat(a.m(), a.n() * a.n());  // (m, n, n) row-major: [r, j, k]
+             for (Eigen::Index r = 0; r < a.m(); ++r)
+               for (Eigen::Index j = 0; j < a.n(); ++j)
+                 for (Eigen::Index k = 0; k < a.n(); ++k)
+                   flat(r, j * a.n() + k) = H[static_cast<std::size_t>(k)](r, j);
+             return nb::make_tuple(J, flat);
+           },
+           "q"_a, "J (m, n) and H flattened to (m, n·n), H[r, j, k] = ∂J[r, j]/∂q_k")
+      .def("measure_and_gradient",
+           [](ArmCore& a, const std::string& kind, const Vec& q) {
+             if (q.size() != a.n()) throw std::invalid_argument("q needs one value per joint");
+             Vec grad;
+             const double s = a.measure_and_gradient(kind, q, grad);
+             return nb::make_tuple(s, grad);
+           },
+           "kind"_a, "q"_a, "s(q) and ∂s/∂q, as SingularityMeasure.value_and_gradient")
       .def("task_error",
            [](ArmCore& a, const Vec& q, const Vec3& p_d, const Mat3& R_d) {
              a.kinematics(q);
@@ -223,11 +245,17 @@ NB_MODULE(_core, m) {
       .def("__call__", &RuleBase2::operator(), "a"_a, "b"_a);
   nb::class_<RegionSpec>(m, "RegionSpec")
       .def(nb::init<>())
-      .def_rw("limit", &RegionSpec::limit)
+      .def_rw("shape", &RegionSpec::shape)
       .def_rw("joint", &RegionSpec::joint)
       .def_rw("value", &RegionSpec::value)
       .def_rw("upper", &RegionSpec::upper)
       .def_rw("revolute", &RegionSpec::revolute)
+      .def_rw("joints", &RegionSpec::joints)
+      .def_rw("values", &RegionSpec::values)
+      .def_rw("revolutes", &RegionSpec::revolutes)
+      .def_rw("measure", &RegionSpec::measure)
+      .def_rw("s_b", &RegionSpec::s_b)
+      .def_rw("external", &RegionSpec::external)
       .def_rw("radius", &RegionSpec::radius)
       .def_rw("scale", &RegionSpec::scale)
       .def_rw("tuner", &RegionSpec::tuner)
@@ -245,7 +273,7 @@ NB_MODULE(_core, m) {
       .def(nb::init<>())
       RW(w_A) RW(K2_matrix) RW(K2_bandwidth) RW(K2) RW(Lambda) RW(torque_limit) RW(budget)
       RW(boundary_layer) RW(has_budget) RW(guard) RW(yield) RW(push_band) RW(push_margin)
-      RW(regions) RW(side_band) RW(alpha_s) RW(push_max) RW(pass_band) RW(N) RW(tuning_lo)
+      RW(regions) RW(null_damping) RW(posture_gain) RW(full_external) RW(side_band) RW(alpha_s) RW(push_max) RW(pass_band) RW(N) RW(tuning_lo)
       RW(tuning_span) RW(tuning_filter) RW(tuner_external) RW(tuner_internal)
       RW(tuner_out_min) RW(mp) RW(tune_kp) RW(tune_kx) RW(printed) RW(k_p) RW(k_x)
       RW(alpha_x) RW(radius) RW(pull_max) RW(Ne) RW(kp_system) RW(kx_system)
@@ -264,7 +292,7 @@ NB_MODULE(_core, m) {
            Vec lower, Vec upper, bool joint_limits, Vec tau_ext,
            std::optional<std::pair<double, double>> window, RowMat noise_q, RowMat noise_dq,
            RowMat q_d, RowMat dq_d, RowMat ddq_d, RowMat p_d, RowMat R_d, RowMat dx_d,
-           RowMat ddx_d, std::string measure, double divergence_speed) {
+           RowMat ddx_d, std::string measure, double divergence_speed, nb::object progress) {
           if (steps < 0 || substeps < 1 || delay < 0 || !(dt > 0))
             throw std::invalid_argument("steps ≥ 0, substeps ≥ 1, delay ≥ 0, dt > 0");
           const Eigen::Index n = q0.size();
@@ -302,9 +330,26 @@ NB_MODULE(_core, m) {
           s.divergence_speed = divergence_speed;
           LoopLog log;
           {
+            // A Ctrl-C reaches Python's handler only with the GIL: take it to look, now and then,
+            // and show the progress (progress(k, steps), as the Python loop calls it). An
+            // exception either raises is kept and raised once the loop has stopped.
+            s.interrupted = [&progress, steps](int k) {
+              nb::gil_scoped_acquire acquire;
+              if (PyErr_CheckSignals() != 0) return true;
+              if (!progress.is_none()) {
+                try {
+                  progress(k, steps);
+                } catch (nb::python_error& e) {
+                  e.restore();
+                  return true;
+                }
+              }
+              return false;
+            };
             nb::gil_scoped_release release;
             log = run_loop(s, controller, plant, arm);
           }
+          if (log.interrupted) throw nb::python_error();  // what the check raised
           nb::dict d;
           d["q"] = std::move(log.q);
           d["dq"] = std::move(log.dq);
@@ -326,7 +371,7 @@ NB_MODULE(_core, m) {
         "dq0"_a, "torque_limit"_a, "controller_limit"_a, "lower"_a, "upper"_a,
         "joint_limits"_a, "tau_ext"_a, "window"_a, "noise_q"_a, "noise_dq"_a, "q_d"_a,
         "dq_d"_a, "ddq_d"_a, "p_d"_a, "R_d"_a, "dx_d"_a, "ddx_d"_a, "measure"_a,
-        "divergence_speed"_a,
+        "divergence_speed"_a, "progress"_a = nb::none(),
         "The closed loop of elregion.sim.simulate, the GIL released; returns the logs");
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
 }

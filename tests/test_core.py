@@ -317,3 +317,50 @@ def test_the_sampled_reference_is_the_python_one(robot, monkeypatch) -> None:
     for name in ("p_d", "R_d", "x_d", "dx_d", "ddx_d"):
         np.testing.assert_allclose(getattr(refs["compiled"], name), getattr(refs["python"], name),
                                    rtol=1e-12, atol=1e-12, err_msg=name)
+
+
+def test_the_kinematic_hessian_and_the_measure_gradient_are_the_python_ones(robot, monkeypatch,
+                                                                            rng) -> None:
+    from elregion.singularity import SingularityMeasure
+
+    monkeypatch.setenv(core.CORE_ENV, "compiled")
+    arm = core.arm_core(robot)
+    kinds = ["sigma_min", "manipulability"] + (["abs_det"] if robot.task.dim == robot.n else [])
+    for _ in range(5):
+        q = rng.uniform(robot.sample_lower, robot.sample_upper)
+        J, H = robot.jacobian_and_hessian(q)
+        J_c, H_c = arm.jacobian_and_hessian(q)
+        np.testing.assert_allclose(J_c, J, rtol=1e-12, atol=1e-13)
+        np.testing.assert_allclose(H_c.reshape(H.shape), H, rtol=1e-12, atol=1e-13)
+        for kind in kinds:
+            s, g = SingularityMeasure(robot, kind).value_and_gradient(q)
+            s_c, g_c = arm.measure_and_gradient(kind, q)
+            assert s_c == pytest.approx(s, rel=1e-11, abs=1e-14), kind
+            np.testing.assert_allclose(g_c, g, rtol=1e-9,
+                                       atol=1e-11 * max(1.0, float(np.abs(g).max())),
+                                       err_msg=kind)
+
+
+def test_a_redundant_arm_near_its_stretched_set_runs_the_same(write_urdf, monkeypatch) -> None:
+    """A planar 3R arm (n = 3 > m = 2) started by its stretched set {q2 = 0, q3 = 0}.
+
+    The null-space projection of the push and posture, the value region q_D = c_D, the
+    coupled sets' measure region and the redundant resolved rate all act in this run.
+    """
+    from elregion.regions import MeasureRegion, ValueRegion
+    from tests.conftest import planar_urdf
+
+    path = write_urdf(planar_urdf([0.3, 0.25, 0.2]))
+    sc, _ = load_scenario("generic")
+    sc = apply_overrides(sc, {"urdf": str(path), "duration": 0.4, "q0": [0.2, 0.03, 0.02],
+                              "singularities.samples": 48})
+    python, compiled = _both_paths(sc, "custom", monkeypatch)
+    monkeypatch.setenv(core.CORE_ENV, "compiled")
+    regions = build(sc).controller.regions
+    kinds = {type(r) for r in regions}
+    assert ValueRegion in kinds
+    inside = np.nanmin(python.rho, axis=0) < 1.0
+    assert any(isinstance(r, ValueRegion) and hit for r, hit in zip(regions, inside))
+    if MeasureRegion in kinds:
+        assert any(isinstance(r, MeasureRegion) and hit for r, hit in zip(regions, inside))
+    _same_run(python, compiled)

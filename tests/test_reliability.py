@@ -155,10 +155,13 @@ def test_torques_are_saturated_and_theta_bounded(build) -> None:
 def test_ctrl_c_ends_cleanly_without_partial_files_or_server(tmp_path) -> None:
     out = tmp_path / "out"
     out.mkdir()
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT),
-                                                       os.environ.get("PYTHONPATH", "")]))
+    # The Python loop (ELREGION_CORE=python): a 300 s run there lasts far longer than the 4 s
+    # before the Ctrl-C on any machine, so the interrupt lands mid-run (the compiled loop's own
+    # check is the next test's).
+    env = dict(os.environ, ELREGION_CORE="python",
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "elregion", "simulate", "--duration", "60",
+        [sys.executable, "-m", "elregion", "simulate", "--duration", "300",
          "--out", str(out / "r.npz"), "--json", str(out / "m.json"),
          "--html", str(out / "a.html"), "--quiet"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
@@ -171,6 +174,27 @@ def test_ctrl_c_ends_cleanly_without_partial_files_or_server(tmp_path) -> None:
     assert list(out.iterdir()) == []
     ps = subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     assert "zmqserver" not in ps
+
+
+def test_a_ctrl_c_stops_the_compiled_loop_where_it_is(build, monkeypatch) -> None:
+    """The compiled loop runs without the GIL; every 1000 samples it takes it, lets a pending
+    Ctrl-C through and reports progress, so an interrupt ends the run there, not at its end."""
+    from elregion import core
+
+    monkeypatch.setenv(core.CORE_ENV, "compiled")
+    setup = build(scenario(duration=10.0))
+    assert setup.plant.core is not None
+    seen: list[int] = []
+
+    def progress(k: int, steps: int) -> None:
+        seen.append(k)
+        if k == 2000:
+            os.kill(os.getpid(), signal.SIGINT)  # a real Ctrl-C, mid-run
+
+    with pytest.raises(KeyboardInterrupt):
+        simulate(setup, progress=progress)
+    assert seen == [1000, 2000]
+
 
 
 # ----------------------------------------------------------------------------- properties

@@ -3,14 +3,14 @@
 :func:`afrbc_core` turns an :class:`~elregion.controllers.afrbc.controller.AFRBC` into the
 core's ``AFRBCCore`` with the same gains, regions, fuzzy systems, approximator and filters, or
 returns None when the core does not implement the configuration; the Python controller then
-runs in the Python loop, as it always can. The core covers what the bundled exoskeleton
-presets use and more: a non-redundant arm (n = m), regions around sets ``q_j = c`` and at joint
-limits, the ``off`` and ``region`` tunings, every α1 and feedforward choice, the per-joint
-approximator on q or (q, q̇), internal task-space regions, the torque budget and guard, and
-the measurement filter. Not (yet) in the core: redundant arms (the null-space projection),
-regions around a set known only through the singularity measure (``MeasureRegion``: a
-kinematic Hessian per sample) or several joints' values (``ValueRegion``), Tables I/II
-(``regions.tuning: tables``) and the ``full`` approximator.
+runs in the Python loop, as it always can. The core covers what the bundled presets use and
+more: any arm, redundant ones with the push and posture through the task's null space (and the
+external push in the full joint space if asked); every region (sets ``q_j = c`` and
+``q_D = c_D``, joint limits, coupled sets on the singularity measure with its gradient from the
+kinematic Hessian); the ``off`` and ``region`` tunings, every α1 and feedforward choice, the
+per-joint approximator on q or (q, q̇), internal task-space regions, the torque budget and
+guard, and the measurement filter. Not in the core: Tables I/II (``regions.tuning: tables``),
+the ``full`` approximator, and a region type of one's own.
 """
 
 from __future__ import annotations
@@ -23,21 +23,19 @@ import numpy as np
 from elregion.core import controller_core
 from elregion.fuzzy import RegionTuner, kp_system, kx_system
 from elregion.fuzzy.rules import RuleBase
-from elregion.regions import JointLimitRegion, JointRegion
+from elregion.regions import JointLimitRegion, JointRegion, MeasureRegion, ValueRegion
 
 __all__ = ["afrbc_core", "unsupported"]
 
 
 def unsupported(ctrl: Any) -> str | None:
     """Why the core cannot run this AFRBC (None: it can)."""
-    if ctrl.redundant:
-        return "a redundant arm (n > m)"
     if ctrl.rp.tuning == "tables":
         return "regions.tuning = tables"
     if ctrl.approximator is not None and ctrl.approximator.full:
         return "afrbc.approximator = full"
     for region in ctrl.regions:
-        if type(region) not in (JointRegion, JointLimitRegion):
+        if type(region) not in (JointRegion, JointLimitRegion, ValueRegion, MeasureRegion):
             return f"a region of type {type(region).__name__}"
     return None
 
@@ -94,12 +92,24 @@ def afrbc_core(ctrl: Any) -> tuple[Any, tuple[str, ...]] | None:
         spec = core.RegionSpec()
         spec.radius, spec.scale, spec.passable = float(region.radius), float(region.scale), \
             bool(passable)
+        spec.external = region.kind == "external"
         if isinstance(region, JointLimitRegion):
-            spec.limit, spec.joint, spec.value, spec.upper = True, region.joint, region.bound, \
+            spec.shape, spec.joint, spec.value, spec.upper = 1, region.joint, region.bound, \
                 region.upper
             spec.tuner, spec.fixed = 0, float(rp.limit_coefficient)
         else:
-            spec.joint, spec.value, spec.revolute = region.joint, region.value, region.revolute
+            if isinstance(region, JointRegion):
+                spec.shape, spec.joint, spec.value, spec.revolute = 0, region.joint, \
+                    region.value, region.revolute
+            elif isinstance(region, ValueRegion):
+                spec.shape = 2
+                spec.joints = [int(j) for j in region.joints]
+                spec.values = [float(v) for v in region.values]
+                spec.revolutes = [bool(r) for r in region.revolute]
+            else:  # MeasureRegion: the measure, its calibration and the factors divided out
+                spec.shape, spec.measure, spec.s_b = 3, region.measure.kind, float(region.s_b)
+                spec.joints = [int(j) for j, _ in region.factors]
+                spec.values = [float(c) for _, c in region.factors]
             if rp.tuning == "off":
                 spec.tuner = 0
                 spec.fixed = float(rp.beta if region.kind == "external" else rp.eta)
@@ -107,6 +117,8 @@ def afrbc_core(ctrl: Any) -> tuple[Any, tuple[str, ...]] | None:
                 spec.tuner = 1 if region.kind == "external" else 2
         regions.append(spec)
     s.regions = regions
+    s.null_damping, s.posture_gain = float(p.null_damping), float(p.posture_gain)
+    s.full_external = bool(ctrl.pushes.full_external)
     s.side_band, s.alpha_s, s.push_max = float(rp.side_band), float(rp.alpha_s), \
         float(rp.push_max)
     s.pass_band, s.N = float(rp.pass_band), int(rp.N)
