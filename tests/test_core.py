@@ -364,3 +364,23 @@ def test_a_redundant_arm_near_its_stretched_set_runs_the_same(write_urdf, monkey
     if MeasureRegion in kinds:
         assert any(isinstance(r, MeasureRegion) and hit for r, hit in zip(regions, inside))
     _same_run(python, compiled)
+
+
+@pytest.mark.slow
+def test_every_zoo_robot_runs_the_same_on_the_compiled_loop(monkeypatch) -> None:
+    """Every fixed-base arm the zoo loads, on the generic scenario, AFRBC and DLS, both paths."""
+    from elregion.robot_names import known_robot_names
+    from elregion.zoo.robots import list_robots
+
+    listing = list_robots(known_robot_names())
+    assert len(listing.names) >= 20
+    for name in listing.names:
+        for controller in ("afrbc", "dls"):
+            sc, _ = load_scenario("generic")
+            sc = apply_overrides(sc, {"robot": name, "controller": controller,
+                                      "duration": 0.25, "singularities.samples": 24})
+            python, compiled = _both_paths(sc, "custom", monkeypatch)
+            try:
+                _same_run(python, compiled)
+            except AssertionError as e:
+                raise AssertionError(f"{name}, {controller}: {e}") from None
