@@ -61,7 +61,10 @@ double lowpass(double last, double value, double h, double time_constant) {
   return last + (h / (time_constant + h)) * (value - last);
 }
 
-double dot(const Vec& a, const Vec& b) { return a.dot(b); }
+template <typename A, typename B>
+double dot(const Eigen::MatrixBase<A>& a, const Eigen::MatrixBase<B>& b) {
+  return a.dot(b);
+}
 
 }  // namespace
 
@@ -106,6 +109,9 @@ AFRBCCore::AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec)
   r_ = static_cast<Eigen::Index>(p_.regions.size());
   ri_ = static_cast<Eigen::Index>(p_.task_regions.size());
   redundant_ = n_ > m_;
+  if (n_ > kMaxJoints)
+    throw std::invalid_argument("the compiled AFRBC takes at most " +
+                                std::to_string(kMaxJoints) + " joints");
   auto need = [&](const Vec& v, Eigen::Index size, const char* name) {
     if (v.size() != size) throw std::invalid_argument(std::string("AFRBC spec: ") + name +
                                                       " has the wrong size");
@@ -147,6 +153,27 @@ AFRBCCore::AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec)
   // budget_scale, torque_guard, [theta]: the order of AFRBC.channels.
   channels_ = static_cast<int>(r_ + 1 + ri_ + 3 + 3 * n_ + 1 + 2 +
                                (p_.log_theta ? rows_ * n_ : 0));
+  // The workspaces, sized once.
+  pu_.rho = Vec::Zero(r_);
+  pu_.coefficients = Vec::Zero(r_);
+  pu_.filtered = Vec::Zero(r_);
+  pu_.weight = Vec::Zero(r_);
+  pu_.side = Mat::Zero(r_, n_);
+  if (p_.fuzzy) {
+    mu_ = Mat::Zero(n_, p_.basis_centres.cols());
+    nu_ = Mat::Zero(n_, p_.basis_centres.cols());
+    xi_ = Mat::Zero(rows_, n_);
+    u_theta_rate_ = Mat::Zero(rows_, n_);
+  }
+  k_x_now_ = Vec::Zero(ri_);
+  k_x_keep_ = Vec::Zero(ri_);
+  const auto ri = static_cast<std::size_t>(ri_);
+  tr_values_.assign(ri, 0.0);
+  tr_outs_.assign(ri, 0.0);
+  tr_gates_.assign(ri, 0.0);
+  tr_levels_.assign(ri, 0.0);
+  tr_grads_.assign(ri, TaskVec::Zero(p_.mp));
+  tr_dgates_.assign(ri, TaskVec::Zero(p_.mp));
   reset();
 }
 
@@ -156,19 +183,19 @@ void AFRBCCore::reset() {
   coef_ = Vec::Constant(r_, kNaN);
   k_p_ = kNaN;
   k_x_ = Vec::Constant(ri_, kNaN);
-  alpha1_ = Vec::Constant(n_, kNaN);
-  alpha1_dot_ = Vec::Zero(n_);
+  alpha1_ = VecJ::Constant(n_, kNaN);
+  alpha1_dot_ = VecJ::Zero(n_);
   side_ = Mat::Zero(r_, n_);
-  q_hat_ = Vec::Constant(n_, kNaN);
-  v_hat_ = Vec::Zero(n_);
-  a_hat_ = Vec::Zero(n_);
-  d_hat_ = Vec::Zero(n_);
+  q_hat_ = VecJ::Constant(n_, kNaN);
+  v_hat_ = VecJ::Zero(n_);
+  a_hat_ = VecJ::Zero(n_);
+  d_hat_ = VecJ::Zero(n_);
   u_rate_ = false;
 }
 
 void AFRBCCore::advance(double dt) {
   if (u_rate_) {  // Approximator.integrate
-    theta_ = theta_ + dt * u_theta_rate_;
+    theta_ += dt * u_theta_rate_;
     if (p_.theta_bounded)
       for (Eigen::Index j = 0; j < n_; ++j)
         theta_.col(j) = theta_.col(j).cwiseMax(-p_.theta_max[j]).cwiseMin(p_.theta_max[j]);
@@ -186,7 +213,7 @@ void AFRBCCore::advance(double dt) {
   d_hat_ = u_d_hat_;
 }
 
-double AFRBCCore::region_rho(const RegionSpec& r, const Vec& q, const Mat* J) const {
+double AFRBCCore::region_rho(const RegionSpec& r, const VecIn& q, const Mat* J) const {
   switch (r.shape) {
     case 1: {  // JointLimitRegion.rho
       const double gap = r.upper ? r.value - q[r.joint] : q[r.joint] - r.value;
@@ -210,7 +237,7 @@ double AFRBCCore::region_rho(const RegionSpec& r, const Vec& q, const Mat* J) co
       for (std::size_t i = 0; i < r.joints.size(); ++i) {
         const double h = std::abs(2.0 * std::sin(0.5 * (q[r.joints[i]] - r.values[i])));
         if (h < 1e-6) {
-          Vec grad;
+          VecJ grad;
           return measure_distance(r, q, grad);
         }
         s /= h;
@@ -221,7 +248,8 @@ double AFRBCCore::region_rho(const RegionSpec& r, const Vec& q, const Mat* J) co
 }
 
 // MeasureRegion.distance (its _deflated): s_c and ∂s_c/∂q, a hair beside a q_j = c set.
-double AFRBCCore::measure_distance(const RegionSpec& r, const Vec& q_in, Vec& grad) const {
+// The only part of a step that allocates (an SVD and the kinematic Hessian), inside the region.
+double AFRBCCore::measure_distance(const RegionSpec& r, const VecIn& q_in, VecJ& grad) const {
   Vec q = q_in;
   for (std::size_t i = 0; i < r.joints.size(); ++i) {
     const int j = r.joints[i];
@@ -229,7 +257,9 @@ double AFRBCCore::measure_distance(const RegionSpec& r, const Vec& q_in, Vec& gr
     const double d = wrap(q_in[j] - c);
     if (std::abs(d) < 1e-6) q[j] = c + (d >= 0 ? 1e-6 : -1e-6);
   }
-  double s = arm_->measure_and_gradient(r.measure, q, grad);
+  Vec g;
+  double s = arm_->measure_and_gradient(r.measure, q, g);
+  grad = g;
   for (std::size_t i = 0; i < r.joints.size(); ++i) {
     const int j = r.joints[i];
     const double half = 0.5 * (q[j] - r.values[i]);
@@ -245,8 +275,8 @@ double AFRBCCore::measure_distance(const RegionSpec& r, const Vec& q_in, Vec& gr
   return s / r.s_b;
 }
 
-double AFRBCCore::region_distance(const RegionSpec& r, const Vec& q, Vec& grad) const {
-  grad = Vec::Zero(n_);
+double AFRBCCore::region_distance(const RegionSpec& r, const VecJ& q, VecJ& grad) const {
+  grad = VecJ::Zero(n_);
   switch (r.shape) {
     case 1:  // JointLimitRegion.distance
       grad[r.joint] = (r.upper ? -1.0 : 1.0) / r.radius;
@@ -258,7 +288,7 @@ double AFRBCCore::region_distance(const RegionSpec& r, const Vec& q, Vec& grad) 
       return std::abs(d) / r.radius;
     }
     case 2: {  // ValueRegion.distance: along q_D − c_D (+q_D at the set itself)
-      Vec d(static_cast<Eigen::Index>(r.joints.size()));
+      VecJ d(static_cast<Eigen::Index>(r.joints.size()));
       for (std::size_t i = 0; i < r.joints.size(); ++i) {
         const double d0 = q[r.joints[i]] - r.values[i];
         d[static_cast<Eigen::Index>(i)] = r.revolutes[i] ? wrap(d0) : d0;
@@ -279,15 +309,14 @@ double AFRBCCore::region_distance(const RegionSpec& r, const Vec& q, Vec& grad) 
   }
 }
 
-void AFRBCCore::pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d,
+void AFRBCCore::pushes(const VecJ& q, const VecJ& dq, double h, const VecIn& q_d,
                        Pushes& out) const {
-  out.push = Vec::Zero(n_);
-  out.full = Vec::Zero(p_.full_external ? n_ : 0);
-  out.rho = Vec(r_);
-  out.coefficients = Vec::Ones(r_);
+  out.push = VecJ::Zero(n_);
+  out.full = VecJ::Zero(p_.full_external ? n_ : 0);
+  out.coefficients.setOnes();
   out.filtered = coef_;
-  out.side = Mat::Zero(r_, n_);
-  out.weight = Vec::Ones(r_);
+  out.side.setZero();
+  out.weight.setOnes();
   out.potential = 0.0;
   const int N = p_.N;
   for (Eigen::Index i = 0; i < r_; ++i) {
@@ -303,10 +332,9 @@ void AFRBCCore::pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d,
       if (out.weight[i] == 0.0) continue;
     }
     // Region.geometry: ρ, ∂ρ/∂q (the side kept near the set) and the approach rate.
-    Vec grad;
+    VecJ grad;
     const double rho_g = region_distance(reg, q, grad);
-    const Vec side_i = side_.row(i).transpose();
-    if (rho_g < p_.side_band && dot(grad, side_i) < 0.0) grad = -grad;
+    if (rho_g < p_.side_band && dot(grad, side_.row(i).transpose()) < 0.0) grad = -grad;
     const double approach = -reg.radius * dot(grad, dq);
     double raw;
     if (reg.tuner == 0) {
@@ -329,7 +357,7 @@ void AFRBCCore::pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d,
     const double factor = p_.alpha_s * c * fn1 * reg.scale * (-2.0 / (r * r * r));
     const double potential = p_.alpha_s * c / N * fn1 * f;
     if (potential == 0.0) continue;
-    Vec g = factor * grad;
+    VecJ g = factor * grad;
     const double norm = std::sqrt(dot(g, g));
     const double cap = out.weight[i] * p_.push_max;
     if (norm > cap) g = g * (cap / norm);
@@ -339,13 +367,13 @@ void AFRBCCore::pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d,
   }
 }
 
-Vec AFRBCCore::without_inward(Vec motion, const Pushes& pushes, bool band) const {
+VecJ AFRBCCore::without_inward(VecJ motion, const Pushes& pushes, bool band) const {
   const double grow = 1.0 + p_.push_margin;
   for (Eigen::Index i = 0; i < r_; ++i) {
     const double rho = pushes.rho[i];
     const double depth = band ? (1.0 - rho * grow) / 0.1 : (1.0 - rho) / p_.push_band;
     if (depth <= 0.0) continue;
-    const Vec grad = pushes.side.row(i).transpose();
+    const VecJ grad = pushes.side.row(i).transpose();
     const double norm = std::sqrt(dot(grad, grad));
     if (norm == 0.0) continue;
     const double inward = -dot(motion, grad) / norm;
@@ -357,9 +385,10 @@ Vec AFRBCCore::without_inward(Vec motion, const Pushes& pushes, bool band) const
   return motion;
 }
 
-Vec AFRBCCore::resolved_rate(const Mat& J, const Reference& ref, const Vec& dx,
-                             const Pushes& pushes) const {
-  Mat JJt = J * J.transpose();
+VecJ AFRBCCore::resolved_rate(const Reference& ref, const TaskVec& dx,
+                              const Pushes& pushes) const {
+  const MatJ& J = J_;
+  MatJ JJt = J * J.transpose();
   double sigma_min, a = 0.0, b = 0.0, c = 0.0;
   const bool planar = JJt.rows() == 2;
   if (planar) {
@@ -367,7 +396,7 @@ Vec AFRBCCore::resolved_rate(const Mat& J, const Reference& ref, const Vec& dx,
     const double half = 0.5 * (a - c);
     sigma_min = std::sqrt(std::max(0.5 * (a + c) - std::sqrt(half * half + b * b), 0.0));
   } else {
-    Eigen::SelfAdjointEigenSolver<Mat> eig(JJt, Eigen::EigenvaluesOnly);
+    Eigen::SelfAdjointEigenSolver<MatJ> eig(JJt, Eigen::EigenvaluesOnly);
     sigma_min = std::sqrt(std::max(eig.eigenvalues()[0], 0.0));
   }
   double lam2 = 0.0;
@@ -377,10 +406,10 @@ Vec AFRBCCore::resolved_rate(const Mat& J, const Reference& ref, const Vec& dx,
   }
   JJt.diagonal().array() += lam2;
   const bool correct = p_.error_rate > 0;
-  Mat target(m_, correct ? 2 : 1);
+  MatJ target(m_, correct ? 2 : 1);
   target.col(0) = ref.dx_d;
   if (correct) target.col(1) = -p_.error_rate * dx;
-  Mat w(m_, target.cols());
+  MatJ w(m_, target.cols());
   if (planar) {
     a = a + lam2;
     c = c + lam2;
@@ -392,32 +421,31 @@ Vec AFRBCCore::resolved_rate(const Mat& J, const Reference& ref, const Vec& dx,
   } else {
     w = JJt.partialPivLu().solve(target);
   }
-  const Mat rates = J.transpose() * w;
-  Vec v0 = rates.col(0);
+  const MatJ rates = J.transpose() * w;
+  VecJ v0 = rates.col(0);
   if (correct) v0 = v0 + without_inward(rates.col(1), pushes, false);
   if (redundant_) {  // + the null-space part of q̇_d (JJᵀ as damped above)
-    const Mat JpJ = J.transpose() * JJt.partialPivLu().solve(J);
+    const MatJ JpJ = J.transpose() * JJt.partialPivLu().solve(J);
     v0 = (v0 + ref.dq_d) - JpJ * ref.dq_d;
   }
   return v0;
 }
 
-Vec AFRBCCore::damping(const Vec& z2) const {
-  if (p_.K2_matrix) return p_.K2_bandwidth * (arm_->M * z2);
+VecJ AFRBCCore::damping(const VecJ& z2) const {
+  if (p_.K2_matrix) return p_.K2_bandwidth * (M_ * z2);
   return p_.K2.cwiseProduct(z2);
 }
 
-Vec AFRBCCore::torque_image(const Vec& u) const {
-  if (p_.K2_matrix) return p_.w_A * u + p_.K2_bandwidth * (arm_->M * u);
+VecJ AFRBCCore::torque_image(const VecJ& u) const {
+  if (p_.K2_matrix) return p_.w_A * u + p_.K2_bandwidth * (M_ * u);
   return p_.w_A * u + p_.K2.cwiseProduct(u);
 }
 
-Vec AFRBCCore::feedforward(const Reference& ref, const Vec& alpha1,
-                           const Vec& acc_filtered) const {
-  if (!p_.use_nominal) return Vec::Zero(n_);
-  const ArmCore& a = *arm_;
-  if (p_.alpha_dot_filtered) return (a.M * acc_filtered + a.C * alpha1) + a.G;
-  return (a.M * ref.ddq_d + a.C * alpha1) + a.G;
+VecJ AFRBCCore::feedforward(const Reference& ref, const VecJ& alpha1,
+                            const VecJ& acc_filtered) const {
+  if (!p_.use_nominal) return VecJ::Zero(n_);
+  if (p_.alpha_dot_filtered) return (M_ * acc_filtered + C_ * alpha1) + G_;
+  return (M_ * ref.ddq_d + C_ * alpha1) + G_;
 }
 
 void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const Reference& ref,
@@ -425,14 +453,14 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   ArmCore& arm = *arm_;
   const double h = !std::isnan(t_) ? t - t_ : 0.0;
   // MeasurementFilter: the law works on the filtered measurement.
-  Vec q = q_meas, dq = dq_meas, d_hat = d_hat_;
+  VecJ q = q_meas, dq = dq_meas, d_hat = d_hat_;
   if (h > 0.0 && !std::isnan(q_hat_[0]) && p_.tau_v > 0) {
-    const Vec v_pred = v_hat_ + h * (a_hat_ + d_hat_);
+    const VecJ v_pred = v_hat_ + h * (a_hat_ + d_hat_);
     const double a_v = h / (p_.tau_v + h);
-    const Vec innovation = dq_meas - v_pred;
-    const Vec v_new = v_pred + a_v * innovation;
+    const VecJ innovation = dq_meas - v_pred;
+    const VecJ v_new = v_pred + a_v * innovation;
     d_hat = d_hat_ + (a_v * a_v / (4.0 * h)) * innovation;
-    const Vec q_pred = q_hat_ + (0.5 * h) * (v_hat_ + v_pred);
+    const VecJ q_pred = q_hat_ + (0.5 * h) * (v_hat_ + v_pred);
     if (!std::isinf(p_.omega_q)) {
       const double a_q = p_.omega_q * h / (1.0 + p_.omega_q * h);
       q = q_pred + a_q * (q_meas - q_pred);
@@ -441,15 +469,21 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   }
   arm.kinematics(q);
   if (dynamics_) arm.dynamics(q, dq);
-  const Mat& J = arm.J;
-  Pushes pu;
+  J_ = arm.J;  // the terms at the filtered state, inline (what follows allocates nothing)
+  if (dynamics_) {
+    M_ = arm.M;
+    C_ = arm.C;
+    G_ = arm.G;
+  }
+  const MatJ& J = J_;
+  Pushes& pu = pu_;
   pushes(q, dq, h, ref.q_d, pu);
 
   // Task-space pull (28) with the tuned k_p, k_x.
-  const Vec dx = arm.task_error(ref.p_d, ref.R_d);
-  const Vec xdot = J * dq;
+  const TaskVec dx = arm.task_error(ref.p_d, ref.R_d);
+  const TaskVec xdot = J * dq;
   const Eigen::Index mp = p_.mp;
-  const Vec e_vec = dx.head(mp), de_vec = (xdot - ref.dx_d).head(mp);
+  const TaskVec e_vec = dx.head(mp), de_vec = (xdot - ref.dx_d).head(mp);
   const double e = std::sqrt(dot(e_vec, e_vec));
   double k_p, k_p_state = k_p_;
   if (p_.tune_kp) {
@@ -458,12 +492,14 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   } else {
     k_p = p_.k_p;
   }
-  const Vec x_pos = arm.coordinates().head(mp);
-  const Vec v_pos = xdot.head(mp);
-  Vec k_x(ri_), k_x_state = k_x_;
+  const TaskVec x_pos = arm.coordinates().head(mp);
+  const TaskVec v_pos = xdot.head(mp);
+  Vec& k_x = k_x_now_;
+  Vec& k_x_state = k_x_keep_;
+  k_x_state = k_x_;
   for (Eigen::Index i = 0; i < ri_; ++i) {  // AFRBC._task_region_gains
     const TaskRegionSpec& reg = p_.task_regions[i];
-    const Vec r_vec = x_pos - reg.center;
+    const TaskVec r_vec = x_pos - reg.center;
     const double dist = std::sqrt(dot(r_vec, r_vec));
     if (!p_.tune_kx) {
       k_x[i] = p_.k_x;
@@ -477,12 +513,12 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   }
   // task_pull: tracking_potential, internal_task_potential, the combination (22).
   const int N = p_.N;
-  Vec eps_x;
+  TaskVec eps_x;
   double pull_potential;
   {
-    const Vec u = dx / p_.radius;
+    const TaskVec u = dx / p_.radius;
     double f_e;
-    Vec dfe;
+    TaskVec dfe;
     if (p_.Ne == 2) {
       f_e = dot(u, u) - 1.0;
       dfe = u * (2.0 / p_.radius);
@@ -492,21 +528,23 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
     }
     const double mn = std::min(0.0, f_e);
     const double pe = k_p / N * (1.0 - std::pow(mn, N));
-    const Vec dpe = p_.printed ? Vec(dfe * (k_p * std::pow(std::max(0.0, f_e), N - 1)))
-                               : Vec(dfe * (-k_p * std::pow(mn, N - 1)));
+    const TaskVec dpe = p_.printed
+                            ? TaskVec(dfe * (k_p * std::pow(std::max(0.0, f_e), N - 1)))
+                            : TaskVec(dfe * (-k_p * std::pow(mn, N - 1)));
     if (ri_ == 0) {
       eps_x = p_.alpha_x * dpe;
       pull_potential = p_.alpha_x * pe;
     } else {
-      std::vector<double> values(ri_), outs(ri_), gates(ri_), levels(ri_);
-      std::vector<Vec> grads(ri_), dgates(ri_);
+      std::vector<double>&values = tr_values_, &outs = tr_outs_, &gates = tr_gates_,
+                     &levels = tr_levels_;
+      std::vector<TaskVec>&grads = tr_grads_, &dgates = tr_dgates_;
       for (Eigen::Index i = 0; i < ri_; ++i) {
         const TaskRegionSpec& reg = p_.task_regions[i];
-        const Vec v = (x_pos - reg.center) / reg.a_r;
+        const TaskVec v = (x_pos - reg.center) / reg.a_r;
         const double f_ir = (reg.Ni == 2 ? dot(v, v) : v.array().pow(reg.Ni).sum()) - 1.0;
         const double outside = k_x[i] / (N * N) * std::pow(reg.c, N * N);
         outs[i] = outside;
-        grads[i] = Vec::Zero(mp);
+        grads[i] = TaskVec::Zero(mp);
         if (f_ir >= 0.0) {
           values[i] = outside;
           continue;
@@ -517,8 +555,9 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
           continue;
         }
         values[i] = k_x[i] / (N * N) * std::pow(hh, N);
-        const Vec dfir = reg.Ni == 2 ? Vec(v * (2.0 / reg.a_r))
-                                     : Vec(reg.Ni * v.array().pow(reg.Ni - 1).matrix() / reg.a_r);
+        const TaskVec dfir =
+            reg.Ni == 2 ? TaskVec(v * (2.0 / reg.a_r))
+                        : TaskVec(reg.Ni * v.array().pow(reg.Ni - 1).matrix() / reg.a_r);
         grads[i] = dfir * (k_x[i] * std::pow(hh, N - 1) * std::pow(f_ir, N - 1));
       }
       for (Eigen::Index i = 0; i < ri_; ++i) {
@@ -534,10 +573,10 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
       }
       double prod = 1.0;
       for (double g : gates) prod *= g;
-      Vec pull = dpe * prod;
+      TaskVec pull = dpe * prod;
       double potential = pe * prod;
       for (Eigen::Index i = 0; i < ri_; ++i) {
-        Vec repel;
+        TaskVec repel;
         if (p_.printed) {
           potential -= values[i];
           repel = grads[i];
@@ -558,7 +597,7 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
       pull_potential = p_.alpha_x * potential;
     }
   }
-  Vec task_term = J.transpose() * eps_x;
+  VecJ task_term = J.transpose() * eps_x;
   const double size = std::sqrt(dot(task_term, task_term));
   if (size > p_.pull_max) {
     eps_x = eps_x * (p_.pull_max / size);
@@ -566,11 +605,11 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   }
 
   // The fuzzy residual first: with Ĝ it is what holding the arm costs.
-  Vec residual = Vec::Zero(n_);
-  Mat xi;
+  VecJ residual = VecJ::Zero(n_);
+  Mat& xi = xi_;
   if (p_.fuzzy) {  // JointGaussianBasis, then Approximator.estimate
     const Eigen::Index sets = p_.basis_centres.cols();
-    Mat mu(n_, sets);
+    Mat& mu = mu_;
     for (Eigen::Index j = 0; j < n_; ++j) {
       const double x = std::min(std::max(q[j], p_.basis_lo[j]), p_.basis_hi[j]);
       double sum = 0.0;
@@ -584,7 +623,7 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
     if (!p_.basis_dq) {
       xi = mu.transpose();
     } else {
-      Mat nu(n_, sets);
+      Mat& nu = nu_;
       for (Eigen::Index j = 0; j < n_; ++j) {
         const double x = std::min(std::max(dq[j], p_.dq_lo), p_.dq_hi);
         double sum = 0.0;
@@ -595,7 +634,6 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
         }
         nu.row(j) /= sum;
       }
-      xi.resize(rows_, n_);
       for (Eigen::Index j = 0; j < n_; ++j)
         for (Eigen::Index a = 0; a < sets; ++a)
           for (Eigen::Index b = 0; b < sets; ++b) xi(a * sets + b, j) = mu(j, a) * nu(j, b);
@@ -607,26 +645,26 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
     }
   }
 
-  Vec push_part = pu.push;
+  VecJ push_part = pu.push;
   if (redundant_) {  // the push and the posture through the task's null space
-    Mat JJt = J * J.transpose();
+    MatJ JJt = J * J.transpose();
     JJt.diagonal().array() += p_.null_damping * p_.null_damping;
-    const Mat N_proj = Mat::Identity(n_, n_) - J.transpose() * JJt.partialPivLu().solve(J);
+    const MatJ N_proj = MatJ::Identity(n_, n_) - J.transpose() * JJt.partialPivLu().solve(J);
     push_part = N_proj * (pu.push + p_.posture_gain * (q - ref.q_d));
     if (p_.full_external) push_part = push_part + pu.full;
   }
   if (p_.yield) task_term = -without_inward(-task_term, pu, true);
-  Vec v0;
+  VecJ v0;
   const bool has_v0 = p_.alpha1 == 2 || p_.alpha1 == 3;
   if (p_.alpha1 == 2) v0 = ref.dq_d;
-  else if (p_.alpha1 == 3) v0 = resolved_rate(J, ref, dx, pu);
+  else if (p_.alpha1 == 3) v0 = resolved_rate(ref, dx, pu);
   double budget_scale = 1.0;
   if (p_.has_budget) {  // AFRBC._fit_budget
-    const Vec v_ref = has_v0 ? v0 : Vec(ref.dq_d);
-    const Vec c0 = (residual + feedforward(ref, v_ref, alpha1_dot_)) - damping(dq - v_ref);
-    const Vec lo = (c0 - p_.budget).cwiseMin(0.0);
-    const Vec hi = (c0 + p_.budget).cwiseMax(0.0);
-    Vec image = torque_image(push_part);
+    const VecJ v_ref = has_v0 ? v0 : VecJ(ref.dq_d);
+    const VecJ c0 = (residual + feedforward(ref, v_ref, alpha1_dot_)) - damping(dq - v_ref);
+    const VecJ lo = (c0 - p_.budget).cwiseMin(0.0);
+    const VecJ hi = (c0 + p_.budget).cwiseMax(0.0);
+    VecJ image = torque_image(push_part);
     double peak = n_ ? -kInf : 0.0;
     for (Eigen::Index j = 0; j < n_; ++j) {
       const double need = image[j] > 0 ? image[j] / hi[j] : (image[j] < 0 ? image[j] / lo[j] : 0.0);
@@ -637,13 +675,13 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
       push_part = push_part / peak;
       image = image / peak;
     }
-    const Vec pull_image = torque_image(task_term);
-    const Vec kept = (image + pull_image).cwiseMax(lo).cwiseMin(hi) - image;
+    const VecJ pull_image = torque_image(task_term);
+    const VecJ kept = (image + pull_image).cwiseMax(lo).cwiseMin(hi) - image;
     if (!(kept.array() == pull_image.array()).all()) {
       const double sz = pull_image.norm();
       budget_scale = sz > 0 ? kept.norm() / sz : 1.0;
       if (p_.K2_matrix) {
-        const Mat A = p_.w_A * Mat::Identity(n_, n_) + p_.K2_bandwidth * arm.M;
+        const MatJ A = p_.w_A * MatJ::Identity(n_, n_) + p_.K2_bandwidth * M_;
         task_term = A.partialPivLu().solve(kept);
       } else {
         task_term = kept.array() / (p_.w_A + p_.K2.array());
@@ -651,30 +689,29 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
     }
     eps_x = eps_x * budget_scale;
   }
-  const Vec A1 = push_part + task_term;
+  const VecJ A1 = push_part + task_term;
 
   // Virtual control α1 (33).
-  const double s = dot(eps_x, Vec(ref.dx_d));
+  const double s = dot(eps_x, ref.dx_d);
   const double a2 = dot(A1, A1);
-  Vec v;
+  VecJ v;
   if (p_.alpha1 == 0) v = A1 * (s / (a2 + p_.alpha1_eps));
   else if (p_.alpha1 == 1) v = ref.dq_d;
   else v = v0 + A1 * ((s - dot(A1, v0)) / (a2 + p_.alpha1_eps));
-  const Vec alpha1 = v - A1;
-  const Vec z2 = dq - alpha1;
+  const VecJ alpha1 = v - A1;
+  const VecJ z2 = dq - alpha1;
 
   // Feedforward f̂ ≈ Mα̇1 + Cα1 + G (41).
-  Vec alpha1_dot = alpha1_dot_;
+  VecJ alpha1_dot = alpha1_dot_;
   if (p_.use_nominal && p_.alpha_dot_filtered && h > 0.0 && !std::isnan(alpha1_[0])) {
     const double k = h / (p_.alpha_dot_filter + h);
     alpha1_dot = alpha1_dot_ + ((alpha1 - alpha1_) * (k / h) - alpha1_dot_ * k);
   }
-  Vec ff = feedforward(ref, alpha1, alpha1_dot);
+  VecJ ff = feedforward(ref, alpha1, alpha1_dot);
   u_rate_ = false;
   if (p_.fuzzy) {
     ff += residual;
     // Approximator.rate, projected onto the box |Θ̂| ≤ θ_max.
-    u_theta_rate_.resize(rows_, n_);
     for (Eigen::Index j = 0; j < n_; ++j) {
       const double g = -(p_.gamma[j] * z2[j]);
       for (Eigen::Index k = 0; k < rows_; ++k) {
@@ -686,7 +723,7 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
     }
     u_rate_ = true;
   }
-  Vec robust(n_);
+  VecJ robust(n_);
   for (Eigen::Index j = 0; j < n_; ++j) {
     if (p_.boundary_layer > 0) {
       robust[j] = p_.Lambda[j] * std::min(std::max(z2[j] * (1.0 / p_.boundary_layer), -1.0), 1.0);
@@ -695,14 +732,14 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
       robust[j] = p_.Lambda[j] * sg;
     }
   }
-  Vec tau_raw = (((-p_.w_A) * A1 - damping(z2)) + ff) - robust;
+  VecJ tau_raw = (((-p_.w_A) * A1 - damping(z2)) + ff) - robust;
   double guard = 1.0;
   if (p_.guard) {  // AFRBC._within_limits
     bool over = false;
     for (Eigen::Index j = 0; j < n_; ++j) over = over || std::abs(tau_raw[j]) > p_.torque_limit[j];
     if (over) {
-      const Vec stat = dynamics_ ? Vec(residual + arm.G) : residual;
-      const Vec corrective = tau_raw - stat;
+      const VecJ stat = dynamics_ ? VecJ(residual + G_) : residual;
+      const VecJ corrective = tau_raw - stat;
       double room_min = kInf;
       bool nan = false;
       for (Eigen::Index j = 0; j < n_; ++j) {
@@ -716,8 +753,12 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
       guard = scale;
     }
   }
-  const Vec tau = tau_raw.cwiseMin(p_.torque_limit).cwiseMax(-p_.torque_limit);
-  const Vec a_hat = p_.predict ? arm.forward_dynamics(q, dq, tau - residual) : a_hat_;
+  const VecJ tau = tau_raw.cwiseMin(p_.torque_limit).cwiseMax(-p_.torque_limit);
+  VecJ a_hat = a_hat_;
+  if (p_.predict) {
+    const VecJ applied = tau - residual;
+    a_hat = arm.forward_dynamics(q, dq, applied);
+  }
   tau_out = tau_raw;
 
   // The channels, in the order of AFRBC.channels.

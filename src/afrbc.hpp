@@ -106,23 +106,25 @@ class AFRBCCore : public ControlCore {
   void reset() override;
 
  private:
+  // The push of every region at one sample (PushResult). A member reused from step to step:
+  // with the inline types below a step allocates nothing outside a measure region's gradient.
   struct Pushes {
-    Vec push, full, rho, coefficients, filtered, weight;
+    VecJ push, full;
+    Vec rho, coefficients, filtered, weight;  // one per region
     Mat side;
     double potential = 0.0;
   };
-  void pushes(const Vec& q, const Vec& dq, double h, const Vec& q_d, Pushes& out) const;
+  void pushes(const VecJ& q, const VecJ& dq, double h, const VecIn& q_d, Pushes& out) const;
   // Region.rho at q; J: the task Jacobian at q if known (else computed when needed).
-  double region_rho(const RegionSpec& r, const Vec& q, const Mat* J) const;
+  double region_rho(const RegionSpec& r, const VecIn& q, const Mat* J) const;
   // Region.distance: ρ and ∂ρ/∂q.
-  double region_distance(const RegionSpec& r, const Vec& q, Vec& grad) const;
-  double measure_distance(const RegionSpec& r, const Vec& q, Vec& grad) const;
-  Vec without_inward(Vec motion, const Pushes& pushes, bool band) const;
-  Vec resolved_rate(const Mat& J, const Reference& ref, const Vec& dx,
-                    const Pushes& pushes) const;
-  Vec damping(const Vec& z2) const;
-  Vec torque_image(const Vec& u) const;
-  Vec feedforward(const Reference& ref, const Vec& alpha1, const Vec& acc_filtered) const;
+  double region_distance(const RegionSpec& r, const VecJ& q, VecJ& grad) const;
+  double measure_distance(const RegionSpec& r, const VecIn& q, VecJ& grad) const;
+  VecJ without_inward(VecJ motion, const Pushes& pushes, bool band) const;
+  VecJ resolved_rate(const Reference& ref, const TaskVec& dx, const Pushes& pushes) const;
+  VecJ damping(const VecJ& z2) const;
+  VecJ torque_image(const VecJ& u) const;
+  VecJ feedforward(const Reference& ref, const VecJ& alpha1, const VecJ& acc_filtered) const;
 
   AFRBCSpec p_;
   Eigen::Index n_, m_, r_, ri_, rows_ = 0;
@@ -131,13 +133,24 @@ class AFRBCCore : public ControlCore {
   // The state (AFRBCState).
   double t_;
   Mat theta_, side_;
-  Vec coef_, k_x_, alpha1_, alpha1_dot_, q_hat_, v_hat_, a_hat_, d_hat_;
+  Vec coef_, k_x_;
+  VecJ alpha1_, alpha1_dot_, q_hat_, v_hat_, a_hat_, d_hat_;
   double k_p_;
   // What the last compute decided (AFRBCUpdate).
   double u_t_ = 0.0, u_k_p_ = 0.0;
   bool u_rate_ = false;
   Mat u_theta_rate_, u_side_;
-  Vec u_coef_, u_k_x_, u_alpha1_, u_alpha1_dot_, u_q_hat_, u_v_hat_, u_a_hat_, u_d_hat_;
+  Vec u_coef_, u_k_x_;
+  VecJ u_alpha1_, u_alpha1_dot_, u_q_hat_, u_v_hat_, u_a_hat_, u_d_hat_;
+  // Workspaces of a step (sized once): the arm's terms at the filtered state, the pushes, the
+  // fuzzy basis, the task regions' gains and gates.
+  MatJ J_, M_, C_;
+  VecJ G_;
+  Pushes pu_;
+  Mat mu_, nu_, xi_;
+  Vec k_x_now_, k_x_keep_;
+  std::vector<double> tr_values_, tr_outs_, tr_gates_, tr_levels_;
+  std::vector<TaskVec> tr_grads_, tr_dgates_;
 };
 
 }  // namespace elcore

@@ -34,17 +34,18 @@ ArmCore::ArmCore(const ModelSpec& spec, int frame_parent, const Mat3& frame_rota
   dJ6_ = Mat::Zero(6, nv);
 }
 
-void ArmCore::kinematics(const Vec& q) {
+void ArmCore::kinematics(const VecIn& q) {
   pin::computeJointJacobians(model_, data_, q);
   pin::updateFramePlacement(model_, data_, frame_);
   p = data_.oMf[frame_].translation();
   R = data_.oMf[frame_].rotation();
   J6_.setZero();
   pin::getFrameJacobian(model_, data_, frame_, kLWA, J6_);
-  J = selection_ * J6_;
+  J.resize(selection_.rows(), J6_.cols());
+  J.noalias() = selection_ * J6_;
 }
 
-void ArmCore::kinematics_dot(const Vec& q, const Vec& dq) {
+void ArmCore::kinematics_dot(const VecIn& q, const VecIn& dq) {
   pin::computeJointJacobiansTimeVariation(model_, data_, q, dq);
   pin::updateFramePlacement(model_, data_, frame_);
   p = data_.oMf[frame_].translation();
@@ -57,7 +58,7 @@ void ArmCore::kinematics_dot(const Vec& q, const Vec& dq) {
   dJ = selection_ * dJ6_;
 }
 
-void ArmCore::dynamics(const Vec& q, const Vec& dq) {
+void ArmCore::dynamics(const VecIn& q, const VecIn& dq) {
   M = pin::crba(model_, data_, q, pin::Convention::LOCAL);
   for (Eigen::Index i = 0; i < M.rows(); ++i)  // crba fills the upper triangle
     for (Eigen::Index j = 0; j < i; ++j) M(i, j) = M(j, i);
@@ -65,9 +66,11 @@ void ArmCore::dynamics(const Vec& q, const Vec& dq) {
   G = pin::computeGeneralizedGravity(model_, data_, q);
 }
 
-Vec ArmCore::gravity(const Vec& q) { return pin::computeGeneralizedGravity(model_, data_, q); }
+const Vec& ArmCore::gravity(const VecIn& q) {
+  return pin::computeGeneralizedGravity(model_, data_, q);
+}
 
-Vec ArmCore::forward_dynamics(const Vec& q, const Vec& dq, const Vec& tau) {
+const Vec& ArmCore::forward_dynamics(const VecIn& q, const VecIn& dq, const VecIn& tau) {
   return pin::aba(model_, data_, q, dq, tau, pin::Convention::LOCAL);
 }
 
@@ -86,14 +89,14 @@ double ArmCore::time_pinocchio(const Vec& q, const Vec& dq, int repeats) {
   return took.count() / repeats;
 }
 
-Vec ArmCore::coordinates() const {
+TaskVec ArmCore::coordinates() const {
   if (!pose_) return selection_.leftCols<3>() * p;
   Eigen::Matrix<double, 6, 1> twist;
   twist << p, pin::log3(R);
   return selection_ * twist;
 }
 
-Vec ArmCore::task_error(const Vec3& p_d, const Mat3& R_d) const {
+TaskVec ArmCore::task_error(const Vec3& p_d, const Mat3& R_d) const {
   if (!pose_) return selection_.leftCols<3>() * (p - p_d);
   Eigen::Matrix<double, 6, 1> twist;
   const Mat3 rel = R * R_d.transpose();

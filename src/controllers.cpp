@@ -1,10 +1,13 @@
-// The stateless baselines of the core, as elregion/controllers/dls.py and transpose.py compute
-// them, operation for operation.
+// The stateless baselines of the core, as elregion/controllers/dls.py, servo.py and
+// transpose.py compute them, operation for operation.
 #include "core.hpp"
 
 #include <Eigen/SVD>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <stdexcept>
 
 namespace elcore {
 
@@ -89,6 +92,86 @@ void InverseJacobianCore::compute(double, const Vec& q, const Vec& dq, const Ref
   tau_raw = (a.M * ddq + a.C * dq) + a.G;
   log[0] = sigma_min;
   log[1] = std::sqrt(lam2);
+}
+
+namespace {
+
+// servo.py's condition_number: σ_max/σ_min (inf where σ_min = 0).
+double condition_number(const Vec& sv) {
+  const double lo = sv[sv.size() - 1];
+  return lo > 0 ? sv[0] / lo : std::numeric_limits<double>::infinity();
+}
+
+// servo.py's singularity_scale.
+double singularity_scale(double kappa, bool approaching, double lower, double hard_stop,
+                         double leaving_multiplier) {
+  if (!(kappa < hard_stop)) return 0.0;  // also NaN
+  if (kappa <= lower) return 1.0;
+  const double upper =
+      approaching ? hard_stop : lower + leaving_multiplier * (hard_stop - lower);
+  return 1.0 - (kappa - lower) / (upper - lower);
+}
+
+// servo.py's velocity_limit_scale.
+double velocity_limit_scale(const Vec& dq, const Vec& limit) {
+  double c = std::numeric_limits<double>::infinity();
+  bool over = false;
+  for (Eigen::Index j = 0; j < dq.size(); ++j) {
+    if (std::abs(dq[j]) > limit[j]) {
+      over = true;
+      c = std::min(c, limit[j] / std::abs(dq[j]));
+    }
+  }
+  return over ? c : 1.0;
+}
+
+}  // namespace
+
+ServoCore::ServoCore(std::shared_ptr<ArmCore> arm, ServoGains gains)
+    : ControlCore(std::move(arm)), g_(std::move(gains)) {
+  if (g_.velocity_limit.size() != arm_->n())
+    throw std::invalid_argument("servo: one velocity limit per joint");
+  if (!(g_.hard_stop > g_.lower))
+    throw std::invalid_argument("servo: the hard stop must lie above the lower threshold");
+}
+
+void ServoCore::compute(double, const Vec& q, const Vec& dq, const Reference& ref,
+                        Vec& tau_raw, double* log) {
+  ArmCore& a = *arm_;
+  a.kinematics_dot(q, dq);
+  a.dynamics(q, dq);
+  const Mat& J = a.J;
+  const Eigen::Index n = J.cols();
+  const TaskVec dx = a.task_error(ref.p_d, ref.R_d);
+  const Vec v = ref.dx_d - g_.kx * dx;
+  const Vec dv = ref.ddx_d - g_.kx * (J * dq - ref.dx_d);
+  const Vec bias = a.C * dq + a.G;
+  Eigen::JacobiSVD<Mat> svd(J, Eigen::ComputeThinU);
+  const Vec& sv = svd.singularValues();
+  const double kappa = condition_number(sv);
+  const Mat J_pinv = pseudo_inverse(J);
+  bool approaching = true;  // the probe costs a Jacobian: only where the direction matters
+  if (g_.lower < kappa && kappa < g_.hard_stop) {
+    Vec u = svd.matrixU().col(sv.size() - 1);
+    const Vec q_probe = q + J_pinv * (u * g_.step_scale);
+    if (condition_number(singular_values(a.jacobian_at(q_probe))) <= kappa) u = -u;
+    approaching = u.dot(v) > 0;
+  }
+  const double s =
+      singularity_scale(kappa, approaching, g_.lower, g_.hard_stop, g_.leaving_multiplier);
+  Vec dq_r = s * (J_pinv * v);
+  Vec ddq_ff = s * (J_pinv * (dv - a.dJ * dq));
+  if (n > J.rows() && g_.posture_gain > 0)
+    dq_r = dq_r + (Mat::Identity(n, n) - J_pinv * J) * (g_.posture_gain * (ref.q_d - q));
+  if (g_.velocity_limits) {
+    const double c = velocity_limit_scale(dq_r, g_.velocity_limit);
+    dq_r = c * dq_r;
+    ddq_ff = c * ddq_ff;
+  }
+  const Vec ddq_r = ddq_ff + g_.kv * (dq_r - dq);
+  tau_raw = a.M * ddq_r + bias;
+  log[0] = kappa;
+  log[1] = s;
 }
 
 TransposeCore::TransposeCore(std::shared_ptr<ArmCore> arm, double kp, double kd,

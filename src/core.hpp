@@ -28,6 +28,15 @@ using Mat = Eigen::MatrixXd;
 using Mat3 = Eigen::Matrix3d;
 using Vec3 = Eigen::Vector3d;
 using RowMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+// A vector argument: any contiguous vector (a VectorXd, a VecJ, a column of a map), no copy.
+using VecIn = Eigen::Ref<const Vec>;
+// Vectors and matrices of at most kMaxJoints rows and columns, kept inline (no heap allocation
+// in a control step): the working types of the compiled AFRBC, which takes arms up to this size.
+constexpr int kMaxJoints = 16;
+using VecJ = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxJoints, 1>;
+using MatJ = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxJoints, kMaxJoints>;
+// A task-space vector (at most 6 coordinates), inline.
+using TaskVec = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 6, 1>;
 
 // What the core needs of a Pinocchio model to rebuild it: the joints (revolute or prismatic,
 // aligned or not), their placements and inertias, the armature and gravity.
@@ -51,7 +60,8 @@ class PlantCore {
  public:
   PlantCore(const ModelSpec& spec, const Vec& viscous, const Vec& coulomb, double coulomb_speed);
   int nv() const { return model_.nv; }
-  Vec acceleration(const Vec& q, const Vec& v, const Vec& tau);
+  // q̈ (valid until the next call).
+  const Vec& acceleration(const VecIn& q, const VecIn& v, const VecIn& tau);
   // One classic RK4 step of h under the held torque (elregion.plants.base.rk4).
   void rk4(Vec& q, Vec& v, const Vec& tau, double h);
   // M(q) with the armature on its diagonal, both triangles (Robot.mass_matrix).
@@ -63,6 +73,7 @@ class PlantCore {
   Vec viscous_, coulomb_;
   double coulomb_speed_;
   bool has_friction_ = false;
+  Vec applied_, a1_, a2_, a3_, a4_, q2_, q3_, q4_, v2_, v3_, v4_;  // workspaces of a step
 };
 
 // A robot with its task frame and task space (elregion/robot.py: Robot.update and friends).
@@ -77,25 +88,26 @@ class ArmCore {
   bool pose() const { return pose_; }
 
   // Robot.update(q, dq, dynamics=False, jacobian_dot=False): p, R, J.
-  void kinematics(const Vec& q);
+  void kinematics(const VecIn& q);
   // Robot.update(q, dq, dynamics=False, jacobian_dot=True): p, R, J and J̇.
-  void kinematics_dot(const Vec& q, const Vec& dq);
+  void kinematics_dot(const VecIn& q, const VecIn& dq);
   // M (both triangles), C and G at (q, dq) (the dynamics part of Robot.update).
-  void dynamics(const Vec& q, const Vec& dq);
-  Vec gravity(const Vec& q);
+  void dynamics(const VecIn& q, const VecIn& dq);
+  const Vec& gravity(const VecIn& q);  // valid until the next call
   // Robot.jacobian(q): the task Jacobian at q alone (the members p, R, J are left as they were).
-  Mat jacobian_at(const Vec& q);
+  Mat jacobian_at(const VecIn& q);
   // Robot.jacobian_and_hessian(q): J and H[k] = ∂J/∂q_k, each (m, n) (measure.cpp).
-  void jacobian_and_hessian(const Vec& q, Mat& J, std::vector<Mat>& H);
+  void jacobian_and_hessian(const VecIn& q, Mat& J, std::vector<Mat>& H);
   // SingularityMeasure.value_and_gradient(q) of the measure `kind` (measure.cpp).
-  double measure_and_gradient(const std::string& kind, const Vec& q, Vec& grad);
-  Vec forward_dynamics(const Vec& q, const Vec& dq, const Vec& tau);  // Robot.forward_dynamics
+  double measure_and_gradient(const std::string& kind, const VecIn& q, Vec& grad);
+  // Robot.forward_dynamics (valid until the next call)
+  const Vec& forward_dynamics(const VecIn& q, const VecIn& dq, const VecIn& tau);
   // Seconds per pass of the Pinocchio calls a control step needs (bench.py's floor), in C++.
   double time_pinocchio(const Vec& q, const Vec& dq, int repeats);
 
   // Robot._coordinates and Robot.task_error at the last kinematics pass.
-  Vec coordinates() const;
-  Vec task_error(const Vec3& p_d, const Mat3& R_d) const;
+  TaskVec coordinates() const;
+  TaskVec task_error(const Vec3& p_d, const Mat3& R_d) const;
   static double orientation_error(const Mat3& R, const Mat3& R_d);
 
   Vec3 p;
@@ -164,6 +176,28 @@ class TransposeCore : public ControlCore {
 
  private:
   double kp_, kd_, joint_damping_;
+};
+
+// elregion/controllers/servo.py: MoveIt-Servo-style resolved rate (slowed by the condition
+// number of J, with its probe of the direction) and a computed-torque inner loop.
+// Channels: condition_number, servo_scale.
+struct ServoGains {
+  double kx = 10.0, kv = 40.0;
+  double lower = 17.0, hard_stop = 30.0, leaving_multiplier = 2.0, step_scale = 0.01;
+  double posture_gain = 0.0;
+  bool velocity_limits = true;
+  Vec velocity_limit;  // [rad/s] per joint (inf: none)
+};
+
+class ServoCore : public ControlCore {
+ public:
+  ServoCore(std::shared_ptr<ArmCore> arm, ServoGains gains);
+  int channels() const override { return 2; }
+  void compute(double t, const Vec& q, const Vec& dq, const Reference& ref, Vec& tau_raw,
+               double* log) override;
+
+ private:
+  ServoGains g_;
 };
 
 // The smallest singular value of a matrix (numpy.linalg.svd(J)[-1]) and all of them.

@@ -116,6 +116,7 @@ LoopLog run_loop(const LoopSpec& s, ControlCore& controller, PlantCore& plant, A
   const double h = s.dt / s.substeps;
   Vec q = s.q0, v = s.dq0, tau(n), tau_raw(n), qm(n), vm(n);
   Vec chan(std::max(controller.channels(), 1));
+  Vec held(n), excess(n), over(n);
   log.excess.row(0) = excess_of(q).transpose();
   log.last = steps;
   controller.reset();
@@ -167,13 +168,13 @@ LoopLog run_loop(const LoopSpec& s, ControlCore& controller, PlantCore& plant, A
     }
     if (k == steps) break;
     // Plant.step: τ (+ τ_e in its window) held over the substeps, the stops after each.
-    Vec held = tau;
+    held = tau;
     if (!s.has_window || (s.window_start <= tk && tk < s.window_end)) held = tau + s.tau_ext;
-    Vec excess = Vec::Zero(n);
+    excess.setZero();
     for (int i = 0; i < s.substeps; ++i) {
       plant.rk4(q, v, held, h);
       if (limited) {
-        const Vec over = (s.lower - q).cwiseMax(q - s.upper);
+        over = (s.lower - q).cwiseMax(q - s.upper);
         if (over.allFinite() && over.maxCoeff() > 0.0) {  // NaN: the sim's divergence
           excess = excess.cwiseMax(over);
           if (s.joint_limits) stop(plant, s.lower, s.upper, s.divergence_speed, q, v);

@@ -18,7 +18,7 @@ namespace {
 constexpr auto kLWA = pin::LOCAL_WORLD_ALIGNED;
 }
 
-Mat ArmCore::jacobian_at(const Vec& q) {
+Mat ArmCore::jacobian_at(const VecIn& q) {
   pin::computeJointJacobians(model_, data_, q);
   pin::updateFramePlacement(model_, data_, frame_);
   Mat J6 = Mat::Zero(6, model_.nv);
@@ -26,7 +26,7 @@ Mat ArmCore::jacobian_at(const Vec& q) {
   return selection_ * J6;
 }
 
-void ArmCore::jacobian_and_hessian(const Vec& q, Mat& J, std::vector<Mat>& H) {
+void ArmCore::jacobian_and_hessian(const VecIn& q, Mat& J, std::vector<Mat>& H) {
   const auto nv = model_.nv;
   pin::computeJointJacobians(model_, data_, q);
   pin::updateFramePlacement(model_, data_, frame_);
@@ -47,7 +47,7 @@ void ArmCore::jacobian_and_hessian(const Vec& q, Mat& J, std::vector<Mat>& H) {
   }
 }
 
-double ArmCore::measure_and_gradient(const std::string& kind, const Vec& q, Vec& grad) {
+double ArmCore::measure_and_gradient(const std::string& kind, const VecIn& q, Vec& grad) {
   if (kind != "abs_det" && kind != "sigma_min" && kind != "manipulability")
     throw std::invalid_argument("unknown singularity measure " + kind);
   Mat J;

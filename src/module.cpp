@@ -102,7 +102,7 @@ NB_MODULE(_core, m) {
              nb::dict d;
              d["p"] = Vec(a.p);
              d["R"] = Mat(a.R);
-             d["x"] = a.coordinates();
+             d["x"] = Vec(a.coordinates());
              d["J"] = a.J;
              d["dJ"] = a.dJ;
              d["M"] = a.M;
@@ -176,7 +176,7 @@ NB_MODULE(_core, m) {
       .def("task_error",
            [](ArmCore& a, const Vec& q, const Vec3& p_d, const Mat3& R_d) {
              a.kinematics(q);
-             return a.task_error(p_d, R_d);
+             return Vec(a.task_error(p_d, R_d));
            },
            "q"_a, "p_d"_a, "R_d"_a);
 
@@ -225,6 +225,19 @@ NB_MODULE(_core, m) {
                     bool>(),
            "arm"_a, "kp"_a, "kd"_a, "sigma_threshold"_a, "lambda_max"_a, "posture_gain"_a,
            "joint_damping"_a, "damped"_a);
+  nb::class_<ServoGains>(m, "ServoGains")
+      .def(nb::init<>())
+      .def_rw("kx", &ServoGains::kx)
+      .def_rw("kv", &ServoGains::kv)
+      .def_rw("lower", &ServoGains::lower)
+      .def_rw("hard_stop", &ServoGains::hard_stop)
+      .def_rw("leaving_multiplier", &ServoGains::leaving_multiplier)
+      .def_rw("step_scale", &ServoGains::step_scale)
+      .def_rw("posture_gain", &ServoGains::posture_gain)
+      .def_rw("velocity_limits", &ServoGains::velocity_limits)
+      .def_rw("velocity_limit", &ServoGains::velocity_limit);
+  nb::class_<ServoCore, ControlCore>(m, "ServoCore")
+      .def(nb::init<std::shared_ptr<ArmCore>, ServoGains>(), "arm"_a, "gains"_a);
   nb::class_<TransposeCore, ControlCore>(m, "TransposeCore")
       .def(nb::init<std::shared_ptr<ArmCore>, double, double, double>(), "arm"_a, "kp"_a,
            "kd"_a, "joint_damping"_a);

@@ -58,33 +58,38 @@ PlantCore::PlantCore(const ModelSpec& spec, const Vec& viscous, const Vec& coulo
     throw std::invalid_argument("viscous and coulomb need one value per joint");
   data_ = pin::Data(model_);
   has_friction_ = (viscous_.array() != 0.0).any() || (coulomb_.array() != 0.0).any();
+  for (Vec* w : {&applied_, &a1_, &a2_, &a3_, &a4_, &q2_, &q3_, &q4_, &v2_, &v3_, &v4_})
+    *w = Vec::Zero(model_.nv);
 }
 
 // ABA of the true model under the joint torque less friction, as PinocchioPlant._accel.
-Vec PlantCore::acceleration(const Vec& q, const Vec& v, const Vec& tau) {
-  Vec applied = tau;
+const Vec& PlantCore::acceleration(const VecIn& q, const VecIn& v, const VecIn& tau) {
+  if (tau.size() != model_.nv) throw std::invalid_argument("tau needs one value per joint");
+  applied_ = tau;
   if (has_friction_) {
-    for (Eigen::Index j = 0; j < applied.size(); ++j) {
-      applied[j] = (applied[j] - viscous_[j] * v[j]) -
-                   coulomb_[j] * std::tanh(v[j] / coulomb_speed_);
+    for (Eigen::Index j = 0; j < applied_.size(); ++j) {
+      applied_[j] = (applied_[j] - viscous_[j] * v[j]) -
+                    coulomb_[j] * std::tanh(v[j] / coulomb_speed_);
     }
   }
-  return pin::aba(model_, data_, q, v, applied, pin::Convention::LOCAL);
+  return pin::aba(model_, data_, q, v, applied_, pin::Convention::LOCAL);
 }
 
+// In the plant's own workspaces: a step allocates nothing.
 void PlantCore::rk4(Vec& q, Vec& v, const Vec& tau, double h) {
-  const Vec a1 = acceleration(q, v, tau);
-  const Vec q2 = q + 0.5 * h * v, v2 = v + 0.5 * h * a1;
-  const Vec a2 = acceleration(q2, v2, tau);
-  const Vec q3 = q + 0.5 * h * v2, v3 = v + 0.5 * h * a2;
-  const Vec a3 = acceleration(q3, v3, tau);
-  const Vec q4 = q + h * v3, v4 = v + h * a3;
-  const Vec a4 = acceleration(q4, v4, tau);
+  a1_ = acceleration(q, v, tau);
+  q2_ = q + 0.5 * h * v;
+  v2_ = v + 0.5 * h * a1_;
+  a2_ = acceleration(q2_, v2_, tau);
+  q3_ = q + 0.5 * h * v2_;
+  v3_ = v + 0.5 * h * a2_;
+  a3_ = acceleration(q3_, v3_, tau);
+  q4_ = q + h * v3_;
+  v4_ = v + h * a3_;
+  a4_ = acceleration(q4_, v4_, tau);
   const double c = h / 6.0;
-  Vec q_new = q + c * (((v + 2 * v2) + 2 * v3) + v4);
-  Vec v_new = v + c * (((a1 + 2 * a2) + 2 * a3) + a4);
-  q = std::move(q_new);
-  v = std::move(v_new);
+  q += c * (((v + 2 * v2_) + 2 * v3_) + v4_);  // with v before its own update
+  v += c * (((a1_ + 2 * a2_) + 2 * a3_) + a4_);
 }
 
 Mat PlantCore::mass_matrix(const Vec& q) {

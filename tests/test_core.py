@@ -223,11 +223,12 @@ def test_the_arm_terms_are_the_python_terms(robot, monkeypatch, rng) -> None:
 
 # ------------------------------------------------------ every preset, and AFRBC in the core
 @pytest.mark.parametrize("config, preset", _bundled_presets())
-@pytest.mark.parametrize("controller", ["afrbc", "region", "dls", "transpose"])
+@pytest.mark.parametrize("controller", ["afrbc", "region", "dls", "transpose", "servo"])
 def test_every_preset_runs_the_same_on_the_compiled_loop_or_says_why_not(config, preset,
                                                                          controller,
                                                                          monkeypatch) -> None:
-    """dls and transpose run compiled everywhere; afrbc/region where the core covers them."""
+    """dls, transpose and servo run compiled everywhere; afrbc/region where the core covers
+    them."""
     from elregion.controllers.afrbc.compiled import unsupported
 
     sc, _ = load_scenario(config, preset)
@@ -368,14 +369,15 @@ def test_a_redundant_arm_near_its_stretched_set_runs_the_same(write_urdf, monkey
 
 @pytest.mark.slow
 def test_every_zoo_robot_runs_the_same_on_the_compiled_loop(monkeypatch) -> None:
-    """Every fixed-base arm the zoo loads, on the generic scenario, AFRBC and DLS, both paths."""
+    """Every fixed-base arm the zoo loads, on the generic scenario, AFRBC, DLS and servo, both
+    paths."""
     from elregion.robot_names import known_robot_names
     from elregion.zoo.robots import list_robots
 
     listing = list_robots(known_robot_names())
     assert len(listing.names) >= 20
     for name in listing.names:
-        for controller in ("afrbc", "dls"):
+        for controller in ("afrbc", "dls", "servo"):
             sc, _ = load_scenario("generic")
             sc = apply_overrides(sc, {"robot": name, "controller": controller,
                                       "duration": 0.25, "singularities.samples": 24})
@@ -384,3 +386,14 @@ def test_every_zoo_robot_runs_the_same_on_the_compiled_loop(monkeypatch) -> None
                 _same_run(python, compiled)
             except AssertionError as e:
                 raise AssertionError(f"{name}, {controller}: {e}") from None
+
+
+@pytest.mark.slow
+def test_the_servo_probe_runs_the_same(monkeypatch) -> None:
+    """The Panda's reach brings κ into (17, 30) from t ≈ 2.47 s: the probe decides the scale."""
+    sc, _ = load_scenario("panda", "reach")
+    sc = apply_overrides(sc, {"controller": "servo", "duration": 2.7})
+    python, compiled = _both_paths(sc, "reach", monkeypatch)
+    kappa = python.channels["condition_number"]
+    assert np.sum((kappa > 17.0) & (kappa < 30.0)) > 100
+    _same_run(python, compiled)

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 
 from elregion.controllers.base import Channel, Controller, Output
+from elregion.core import controller_core
 from elregion.exceptions import InvalidParameter
 from elregion.params import ServoParams
 from elregion.robot import Robot
@@ -136,6 +137,22 @@ class ServoControl(Controller):
     def channels(self) -> Mapping[str, Channel]:
         """κ(J) and the singularity scaling s at every sample."""
         return _CHANNELS
+
+    def compiled(self) -> tuple[Any, tuple[str, ...]] | None:
+        """The same law in the compiled core (src/controllers.cpp), or None."""
+        found = controller_core(self, ServoControl)
+        if found is None:
+            return None
+        core, arm = found
+        p, g = self.p, core.ServoGains()
+        g.kx, g.kv = float(p.kx), float(p.kv)
+        g.lower, g.hard_stop = float(p.lower_singularity_threshold), \
+            float(p.hard_stop_singularity_threshold)
+        g.leaving_multiplier = float(p.leaving_singularity_threshold_multiplier)
+        g.step_scale, g.posture_gain = float(p.singularity_step_scale), float(p.posture_gain)
+        g.velocity_limits = bool(p.velocity_limits)
+        g.velocity_limit = np.asarray(self.model.velocity_limit, dtype=float)
+        return core.ServoCore(arm, g), tuple(_CHANNELS)
 
     def _approaching(self, q: np.ndarray, J: np.ndarray, J_pinv: np.ndarray, U: np.ndarray,
                      kappa: float, v: np.ndarray) -> bool:
