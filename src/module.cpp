@@ -387,4 +387,5 @@ NB_MODULE(_core, m) {
         "divergence_speed"_a, "progress"_a = nb::none(),
         "The closed loop of elregion.sim.simulate, the GIL released; returns the logs");
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  m.attr("AFRBC_MAX_JOINTS") = kMaxJoints;
 }

@@ -397,3 +397,14 @@ def test_the_servo_probe_runs_the_same(monkeypatch) -> None:
     kappa = python.channels["condition_number"]
     assert np.sum((kappa > 17.0) & (kappa < 30.0)) > 100
     _same_run(python, compiled)
+
+
+def test_an_arm_beyond_the_inline_size_runs_afrbc_in_python(monkeypatch) -> None:
+    import types
+
+    from elregion.controllers.afrbc.compiled import unsupported
+
+    monkeypatch.setenv(core.CORE_ENV, "compiled")
+    limit = core.load_core().AFRBC_MAX_JOINTS
+    big = types.SimpleNamespace(model=types.SimpleNamespace(n=limit + 1))
+    assert unsupported(big) == f"more than {limit} joints (its vectors are inline)"

@@ -10,7 +10,7 @@ external push in the full joint space if asked); every region (sets ``q_j = c`` 
 kinematic Hessian); the ``off`` and ``region`` tunings, every α1 and feedforward choice, the
 per-joint approximator on q or (q, q̇), internal task-space regions, the torque budget and
 guard, and the measurement filter. Not in the core: Tables I/II (``regions.tuning: tables``),
-the ``full`` approximator, and a region type of one's own.
+the ``full`` approximator, a region type of one's own, and arms of more than 16 joints.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from elregion.core import controller_core
+from elregion.core import controller_core, load_core
 from elregion.fuzzy import RegionTuner, kp_system, kx_system
 from elregion.fuzzy.rules import RuleBase
 from elregion.regions import JointLimitRegion, JointRegion, MeasureRegion, ValueRegion
@@ -30,6 +30,9 @@ __all__ = ["afrbc_core", "unsupported"]
 
 def unsupported(ctrl: Any) -> str | None:
     """Why the core cannot run this AFRBC (None: it can)."""
+    core = load_core()
+    if core is not None and ctrl.model.n > core.AFRBC_MAX_JOINTS:
+        return f"more than {core.AFRBC_MAX_JOINTS} joints (its vectors are inline)"
     if ctrl.rp.tuning == "tables":
         return "regions.tuning = tables"
     if ctrl.approximator is not None and ctrl.approximator.full:
