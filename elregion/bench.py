@@ -247,6 +247,31 @@ def bench_plant(config: str, preset: str, steps: int = 3000) -> dict:
             "compiled_us": compiled}
 
 
+def bench_threads(config: str, preset: str, runs: int = 4, duration: float = 20.0) -> dict:
+    """Seconds of ``runs`` closed-loop runs one after the other, and in as many threads.
+
+    The compiled loop releases the GIL, so threads run side by side (on the Python path they
+    take turns). Each run has its own setup; every setup has run once before the timing.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    scenario, _ = load_scenario(bundled_configs()[config], preset)
+    scenario = dataclasses.replace(scenario, duration=duration)
+    setups = [build(scenario, preset) for _ in range(runs)]
+    for s in setups:
+        simulate(s)
+    start = time.perf_counter()
+    for s in setups:
+        simulate(s)
+    sequential = time.perf_counter() - start
+    with ThreadPoolExecutor(runs) as pool:
+        start = time.perf_counter()
+        list(pool.map(simulate, setups))
+        threaded = time.perf_counter() - start
+    return {"robot": config, "runs": runs, "duration_s": duration, "sequential_s": sequential,
+            "threads_s": threaded}
+
+
 def bench_discovery(config: str, preset: str) -> dict:
     """Seconds of one search of the case's singular sets, and of a read from the disk cache.
 
@@ -358,8 +383,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
                     rows.append(row)
     discovery = [bench_discovery(names[r][1], names[r][2]) for r in robots]
     plant = [bench_plant(names[r][1], names[r][2], steps=args.steps) for r in robots]
+    threads = bench_threads(*names[robots[0]][1:], duration=args.duration)
     data: dict[str, Any] = {"machine": machine(), "cases": rows, "fuzzy": bench_fuzzy(),
-                            "discovery": discovery, "plant": plant}
+                            "discovery": discovery, "plant": plant, "threads": threads}
     if args.json:
         write_json(args.json, data)
     if args.json != "-":
@@ -375,4 +401,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
         print("singular-set search: " + ", ".join(
             f"{r['robot']} {r['search_s']:.2f} s (cached {r['cached_s'] * 1e3:.1f} ms)"
             for r in discovery))
+        print(f"{threads['runs']} runs of {threads['duration_s']:g} s ({threads['robot']}): "
+              f"{threads['sequential_s']:.2f} s one after the other, "
+              f"{threads['threads_s']:.2f} s in {threads['runs']} threads")
     return 0

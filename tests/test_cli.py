@@ -171,6 +171,9 @@ def test_bench_json_schema(tmp_path) -> None:
     assert found["robot"] == "exo2dof" and 0 < found["cached_s"] < found["search_s"]
     (plant,) = data["plant"]
     assert plant["n"] == 2 and plant["python_us"] > 0 and plant["compiled_us"] > 0
+    threads = data["threads"]
+    assert threads["robot"] == "exo2dof" and threads["runs"] == 4
+    assert threads["duration_s"] == 0.2 and threads["sequential_s"] > 0 and threads["threads_s"] > 0
 
 
 def test_bench_bad_robot() -> None:
