@@ -174,6 +174,10 @@ class AFRBCParams:
     gamma_inertia: float = param(200.0, "float", "Γ_j per unit of joint inertia when gamma is null "
                               "[1/(kg·m²)]: one Γ for every joint adapts a light wrist hundreds "
                               "of times faster than a shoulder", lo=0)
+    leakage: float = param(0.0, "float", "σ-modification of (43): dΘ̂/dt = −Γ(ξ z2 + σ Θ̂), "
+                        "σ [rad/(s·N·m)] (0: the paper's law, V̇ ≤ 0; > 0: Θ̂ settles faster "
+                        "and stays bounded without the box, at a bias toward 0, V̇ ≤ 0 only "
+                        "outside a ball)", lo=0)
     theta_max: float | None = param(None, "float", "bound on every |Θ̂ entry| [N·m] (inf: "
                                     "unprotected; null: half of each joint's torque limit, "
                                     "which bounds that joint's fuzzy residual Θ̂ᵀξ as ξ sums to "

@@ -711,11 +711,13 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   u_rate_ = false;
   if (p_.fuzzy) {
     ff += residual;
-    // Approximator.rate, projected onto the box |Θ̂| ≤ θ_max.
+    // Approximator.rate (with the σ-modification), projected onto the box |Θ̂| ≤ θ_max.
     for (Eigen::Index j = 0; j < n_; ++j) {
       const double g = -(p_.gamma[j] * z2[j]);
+      const double leak = p_.leakage * p_.gamma[j];
       for (Eigen::Index k = 0; k < rows_; ++k) {
         double r = xi(k, j) * g;
+        if (p_.leakage > 0) r = r - leak * theta_(k, j);
         const double th = theta_(k, j);
         if (std::abs(th) >= p_.theta_max[j] && r * th > 0) r = 0.0;
         u_theta_rate_(k, j) = r;

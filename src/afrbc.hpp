@@ -88,6 +88,7 @@ struct AFRBCSpec {
   // The per-joint fuzzy approximator (Approximator with JointGaussianBasis).
   bool fuzzy = true, basis_dq = false, theta_bounded = true;
   Vec basis_lo, basis_hi, basis_inv_w, dq_centres, gamma, theta_max;
+  double leakage = 0.0;  // σ of the σ-modification (0: none)
   Mat basis_centres;  // (n, p)
   double dq_lo = -1.0, dq_hi = 1.0, dq_inv_w = 1.0;
   // The measurement filter (MeasurementFilter) and the prediction it uses.

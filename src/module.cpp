@@ -293,7 +293,7 @@ NB_MODULE(_core, m) {
       RW(task_regions) RW(alpha1) RW(alpha1_eps) RW(ff_sigma_threshold) RW(ff_lambda_max)
       RW(error_rate) RW(use_nominal) RW(alpha_dot_filtered) RW(alpha_dot_filter) RW(fuzzy)
       RW(basis_dq) RW(theta_bounded) RW(basis_lo) RW(basis_hi) RW(basis_inv_w)
-      RW(dq_centres) RW(gamma) RW(theta_max) RW(basis_centres) RW(dq_lo) RW(dq_hi)
+      RW(dq_centres) RW(gamma) RW(theta_max) RW(leakage) RW(basis_centres) RW(dq_lo) RW(dq_hi)
       RW(dq_inv_w) RW(tau_v) RW(omega_q) RW(predict) RW(log_theta);
 #undef RW
   nb::class_<AFRBCCore, ControlCore>(m, "AFRBCCore")

@@ -178,6 +178,23 @@ def test_adaptation_rate_is_eq43_and_theta_stays_in_its_box(build) -> None:
     assert np.all(np.abs(ctrl.advance(state, out, 1.0).theta) <= 2.0)
 
 
+def test_the_leakage_adds_minus_sigma_gamma_theta_to_eq43(build) -> None:
+    """σ-modification: dΘ̂/dt = −Γ(ξ z2 + σ Θ̂); with z2 = 0 alone Θ̂ decays at rate σΓ."""
+    setup, ref = _controller(build, afrbc__gamma=[1e2, 50.0], afrbc__leakage=0.01,
+                             afrbc__theta_max=float("inf"))
+    ctrl = setup.controller
+    q, dq = np.array([-0.5, 0.4]), np.array([0.1, 0.2])
+    theta = np.linspace(-1.0, 1.0, ctrl.approximator.rows * 2).reshape(-1, 2)
+    state = dataclasses.replace(ctrl.initial_state(), theta=theta)
+    out = ctrl.compute(0.0, q, dq, state, ref)
+    xi, z2 = ctrl.approximator.basis(q, dq), out.log["z2"]
+    gamma = np.array([1e2, 50.0])
+    np.testing.assert_allclose(out.update.theta_rate,
+                               -gamma * xi * z2[None, :] - 0.01 * gamma * theta, rtol=1e-12)
+    np.testing.assert_allclose(ctrl.approximator.rate(theta, xi, np.zeros(2)),
+                               -0.01 * gamma * theta, rtol=1e-15)
+
+
 def test_tables_tuning_reads_table_i(build) -> None:
     setup = build(scenario(preset="paper", duration=0.05))
     ref = sample_reference(setup.robot, setup.trajectory, np.array([0.0])).at(0)

@@ -250,7 +250,8 @@ _SLOW = pytest.mark.slow
     # Two runs in the default suite, each with several options off the default path ...
     # (not K2 = κM̂ with the filtered α̇1 together: that arm chatters at its torque limit,
     # 7000 N·m/s, and a change in the last bit of κ moves the Python run 3e-5 rad by 0.2 s)
-    {"afrbc.inputs": "q_dq", "afrbc.alpha_dot": "filtered", "plant.delay": 1},
+    {"afrbc.inputs": "q_dq", "afrbc.alpha_dot": "filtered", "plant.delay": 1,
+     "afrbc.leakage": 0.01},
     {"afrbc.K2": None, "afrbc.Lambda": None, "regions.tuning": "off",
      "task_space.tune_kp": False},
     # ... and each option alone in the slow tests.

@@ -10,6 +10,11 @@ r"""The fuzzy approximator of AFRBC: f̂ = Θ̂ᵀξ (41) and its update law (43
 The update law (43), dΘ̂_{:,j}/dt = −Γ_j ξ_j z_{2j}, is kept in the box |Θ̂| ≤ θ_max by
 projection: the rate of an entry at its bound that points outward is zeroed, so Θ̂ stays
 bounded by construction and V̇ ≤ 0 still holds; the integration also clips to the box.
+
+With ``leakage`` σ > 0 the law is Ioannou's σ-modification, dΘ̂_{:,j}/dt = −Γ_j(ξ_j z_{2j} +
+σ Θ̂_{:,j}): the weights a trajectory excites weakly decay instead of wandering, so Θ̂ settles
+from one period to the next sooner, at the price of a bias toward 0 (the residual is learned
+less exactly) and of V̇ ≤ 0 holding only outside a ball around the origin.
 """
 
 from __future__ import annotations
@@ -36,6 +41,7 @@ class Approximator:
                  theta_max: np.ndarray) -> None:
         self.n = len(gamma)
         self.gamma = gamma
+        self.leakage = float(params.leakage)
         self.theta_max = np.asarray(theta_max, dtype=float)
         self._bounded = bool(np.all(np.isfinite(self.theta_max)))
         self.full = params.approximator == "full"
@@ -77,8 +83,10 @@ class Approximator:
         return (theta * xi).sum(axis=0)
 
     def rate(self, theta: np.ndarray, xi: np.ndarray, z2: np.ndarray) -> np.ndarray:
-        """dΘ̂/dt of (43), projected onto the box |Θ̂| ≤ θ_max."""
+        """dΘ̂/dt of (43) (with the σ-modification if any), projected onto |Θ̂| ≤ θ_max."""
         rate = xi * (-(self.gamma * z2))
+        if self.leakage > 0:
+            rate = rate - (self.leakage * self.gamma) * theta
         if theta.size and np.any(np.abs(theta) >= self.theta_max):
             at_bound = (np.abs(theta) >= self.theta_max) & (rate * theta > 0)
             rate[at_bound] = 0.0

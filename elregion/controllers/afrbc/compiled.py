@@ -161,6 +161,7 @@ def afrbc_core(ctrl: Any) -> tuple[Any, tuple[str, ...]] | None:
                 np.asarray(dcentres, dtype=float), float(dinv)
         s.gamma = np.asarray(approx.gamma, dtype=float)
         s.theta_max = np.asarray(approx.theta_max, dtype=float)
+        s.leakage = float(approx.leakage)
         s.theta_bounded = bool(approx._bounded)
     f = ctrl.measurement_filter
     s.tau_v, s.omega_q = float(f.tau_v), float(f.omega_q) if math.isfinite(f.omega_q) \
