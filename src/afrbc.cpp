@@ -757,9 +757,10 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   }
   const VecJ tau = tau_raw.cwiseMin(p_.torque_limit).cwiseMax(-p_.torque_limit);
   VecJ a_hat = a_hat_;
-  if (p_.predict) {
+  if (p_.predict) {  // M̂⁻¹(τ − Θ̂ᵀξ − Ĉq̇ − Ĝ) from the terms at hand, else ABA
     const VecJ applied = tau - residual;
-    a_hat = arm.forward_dynamics(q, dq, applied);
+    if (dynamics_) a_hat = M_.partialPivLu().solve(applied - (C_ * dq + G_));
+    else a_hat = arm.forward_dynamics(q, dq, applied);
   }
   tau_out = tau_raw;
 

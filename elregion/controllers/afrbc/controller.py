@@ -348,9 +348,15 @@ class AFRBC(Controller):
                                                  else residual + terms.G)
         tau = self.saturate(tau_raw)
         # The acceleration the model expects from the torque sent, for the next sample's filter
-        # (the learned residual Θ̂ᵀξ stands for what the nominal model misses).
-        a_hat = model.forward_dynamics(q, dq, tau - residual) if self.predict else \
-            state.a_hat
+        # (the learned residual Θ̂ᵀξ stands for what the nominal model misses):
+        # M̂⁻¹(τ − Θ̂ᵀξ − Ĉq̇ − Ĝ) from the terms at hand (one small solve instead of another
+        # articulated-body pass), or the articulated-body algorithm where they were not needed.
+        if not self.predict:
+            a_hat = state.a_hat
+        elif terms.M is not None and terms.C is not None and terms.G is not None:
+            a_hat = np.linalg.solve(terms.M, (tau - residual) - (terms.C @ dq + terms.G))
+        else:
+            a_hat = model.forward_dynamics(q, dq, tau - residual)
         log = {
             "coefficients": pushes.coefficients,
             "k_p": k_p,
