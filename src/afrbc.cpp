@@ -136,7 +136,21 @@ AFRBCCore::AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec)
       throw std::invalid_argument("unknown singularity measure " + r.measure);
   }
   for (const auto& r : p_.task_regions) need(r.center, p_.mp, "task region centre");
-  if (p_.fuzzy) {
+  if (p_.fuzzy && p_.basis_full) {
+    need(p_.gamma, n_, "gamma");
+    need(p_.theta_max, n_, "theta_max");
+    const auto inputs = static_cast<Eigen::Index>(p_.full_inputs.size());
+    if (inputs != n_ && inputs != 2 * n_)
+      throw std::invalid_argument("AFRBC spec: the full basis takes q or (q, q̇)");
+    rows_ = 1;
+    for (const auto& in : p_.full_inputs) {
+      const auto sets = static_cast<Eigen::Index>(in.centres.size());
+      if (sets < 1 || sets > 64 || (in.gaussian && in.sigmas.size() != in.centres.size()))
+        throw std::invalid_argument("AFRBC spec: 1 to 64 sets per basis input");
+      if (rows_ > 1000000 / sets) throw std::invalid_argument("AFRBC spec: too many rules");
+      rows_ *= sets;
+    }
+  } else if (p_.fuzzy) {
     need(p_.basis_lo, n_, "basis_lo");
     need(p_.basis_hi, n_, "basis_hi");
     need(p_.basis_inv_w, n_, "basis_inv_w");
@@ -160,8 +174,11 @@ AFRBCCore::AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec)
   pu_.weight = Vec::Zero(r_);
   pu_.side = Mat::Zero(r_, n_);
   if (p_.fuzzy) {
-    mu_ = Mat::Zero(n_, p_.basis_centres.cols());
-    nu_ = Mat::Zero(n_, p_.basis_centres.cols());
+    if (!p_.basis_full) {
+      mu_ = Mat::Zero(n_, p_.basis_centres.cols());
+      nu_ = Mat::Zero(n_, p_.basis_centres.cols());
+    }
+    full_xi_ = Vec::Zero(p_.basis_full ? rows_ : 0);
     xi_ = Mat::Zero(rows_, n_);
     u_theta_rate_ = Mat::Zero(rows_, n_);
   }
@@ -339,6 +356,12 @@ void AFRBCCore::pushes(const VecJ& q, const VecJ& dq, double h, const VecIn& q_d
     double raw;
     if (reg.tuner == 0) {
       raw = reg.fixed;
+    } else if (reg.tuner >= 3) {  // the paper's tables on the joint's own angle and rate
+      const double a = reg.tuner == 3 ? q[reg.joint] - reg.value
+                                      : q[reg.joint] - reg.value + M_PI;
+      double w = py_mod(a + M_PI, 2 * M_PI) - M_PI;  // singularity.wrap_angle: (−π, π]
+      if (w <= -M_PI + 1e-12) w = M_PI;
+      raw = (reg.tuner == 3 ? p_.table_i : p_.table_ii)(w, dq[reg.joint]);
     } else {
       const double x = (rho_g * (1.0 + p_.push_margin) - p_.tuning_lo) / p_.tuning_span;
       const double xc = x > 0.0 ? x : 0.0;
@@ -607,7 +630,39 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   // The fuzzy residual first: with Ĝ it is what holding the arm costs.
   VecJ residual = VecJ::Zero(n_);
   Mat& xi = xi_;
-  if (p_.fuzzy) {  // JointGaussianBasis, then Approximator.estimate
+  if (p_.fuzzy && p_.basis_full) {  // FuzzyBasis.__call__ on (q[, q̇]), in every column
+    Vec& fx = full_xi_;
+    Eigen::Index len = 0;
+    double grades[64], mu[64];
+    for (std::size_t i = 0; i < p_.full_inputs.size(); ++i) {
+      const FuzzyInput& in = p_.full_inputs[i];
+      const auto idx = static_cast<Eigen::Index>(i);
+      const double x = idx < n_ ? q[idx] : dq[idx - n_];
+      int count = 0;
+      const int first = window(in, x, grades, count);
+      double total = 0.0;
+      for (int c = 0; c < count; ++c) total += grades[c];
+      const auto p = static_cast<Eigen::Index>(in.centres.size());
+      for (Eigen::Index c = 0; c < p; ++c) mu[c] = 0.0;
+      for (int c = 0; c < count; ++c) mu[first + c] = grades[c] / total;
+      if (len == 0) {
+        for (Eigen::Index b = 0; b < p; ++b) fx[b] = mu[b];
+        len = p;
+      } else {  // np.multiply.outer(ξ, μ).ravel(), in place from the end
+        for (Eigen::Index a = len - 1; a >= 0; --a) {
+          const double xa = fx[a];
+          for (Eigen::Index b = p - 1; b >= 0; --b) fx[a * p + b] = xa * mu[b];
+        }
+        len *= p;
+      }
+    }
+    for (Eigen::Index j = 0; j < n_; ++j) xi.col(j) = fx;
+    for (Eigen::Index j = 0; j < n_; ++j) {
+      double sum = 0.0;
+      for (Eigen::Index k = 0; k < rows_; ++k) sum += theta_(k, j) * xi(k, j);
+      residual[j] = sum;
+    }
+  } else if (p_.fuzzy) {  // JointGaussianBasis, then Approximator.estimate
     const Eigen::Index sets = p_.basis_centres.cols();
     Mat& mu = mu_;
     for (Eigen::Index j = 0; j < n_; ++j) {

@@ -43,7 +43,9 @@ struct RegionSpec {
   double s_b = 1.0;
   bool external = false;  // an external set's region (it may push in the full joint space)
   double radius = 1.0, scale = 1.0;
-  int tuner = 0;         // 0: the fixed coefficient, 1: the external, 2: the internal tuner
+  // 0: the fixed coefficient, 1: the external, 2: the internal region tuner, 3: Table I on
+  // (q_j − c, q̇_j), 4: Table II on (q_j − c + π, q̇_j) (a set q_j = c)
+  int tuner = 0;
   double fixed = 1.0;
   bool passable = false;
 };
@@ -71,7 +73,7 @@ struct AFRBCSpec {
   double side_band = 0.0, alpha_s = 2.0, push_max = 1e300, pass_band = 0.5;
   int N = 2;
   double tuning_lo = 1.0, tuning_span = 0.05, tuning_filter = 0.0;
-  RuleBase2 tuner_external, tuner_internal;
+  RuleBase2 tuner_external, tuner_internal, table_i, table_ii;
   double tuner_out_min = 1.0;
   // The task pull.
   int mp = 0;  // translation rows (first in the task)
@@ -85,8 +87,10 @@ struct AFRBCSpec {
   double alpha1_eps = 0.1, ff_sigma_threshold = 0.05, ff_lambda_max = 0.05, error_rate = 5.0;
   bool use_nominal = true, alpha_dot_filtered = false;
   double alpha_dot_filter = 0.01;
-  // The per-joint fuzzy approximator (Approximator with JointGaussianBasis).
-  bool fuzzy = true, basis_dq = false, theta_bounded = true;
+  // The fuzzy approximator: per joint (JointGaussianBasis), or one basis over every input
+  // (FuzzyBasis over q, or q and q̇: `full`, its inputs in `full_inputs`, the first slowest).
+  bool fuzzy = true, basis_dq = false, theta_bounded = true, basis_full = false;
+  std::vector<FuzzyInput> full_inputs;
   Vec basis_lo, basis_hi, basis_inv_w, dq_centres, gamma, theta_max;
   double leakage = 0.0;  // σ of the σ-modification (0: none)
   Mat basis_centres;  // (n, p)
@@ -149,6 +153,7 @@ class AFRBCCore : public ControlCore {
   VecJ G_;
   Pushes pu_;
   Mat mu_, nu_, xi_;
+  Vec full_xi_;
   Vec k_x_now_, k_x_keep_;
   std::vector<double> tr_values_, tr_outs_, tr_gates_, tr_levels_;
   std::vector<TaskVec> tr_grads_, tr_dgates_;

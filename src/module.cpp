@@ -287,13 +287,13 @@ NB_MODULE(_core, m) {
       RW(w_A) RW(K2_matrix) RW(K2_bandwidth) RW(K2) RW(Lambda) RW(torque_limit) RW(budget)
       RW(boundary_layer) RW(has_budget) RW(guard) RW(yield) RW(push_band) RW(push_margin)
       RW(regions) RW(null_damping) RW(posture_gain) RW(full_external) RW(side_band) RW(alpha_s) RW(push_max) RW(pass_band) RW(N) RW(tuning_lo)
-      RW(tuning_span) RW(tuning_filter) RW(tuner_external) RW(tuner_internal)
+      RW(tuning_span) RW(tuning_filter) RW(tuner_external) RW(tuner_internal) RW(table_i) RW(table_ii)
       RW(tuner_out_min) RW(mp) RW(tune_kp) RW(tune_kx) RW(printed) RW(k_p) RW(k_x)
       RW(alpha_x) RW(radius) RW(pull_max) RW(Ne) RW(kp_system) RW(kx_system)
       RW(task_regions) RW(alpha1) RW(alpha1_eps) RW(ff_sigma_threshold) RW(ff_lambda_max)
       RW(error_rate) RW(use_nominal) RW(alpha_dot_filtered) RW(alpha_dot_filter) RW(fuzzy)
       RW(basis_dq) RW(theta_bounded) RW(basis_lo) RW(basis_hi) RW(basis_inv_w)
-      RW(dq_centres) RW(gamma) RW(theta_max) RW(leakage) RW(basis_centres) RW(dq_lo) RW(dq_hi)
+      RW(dq_centres) RW(gamma) RW(theta_max) RW(leakage) RW(basis_full) RW(full_inputs) RW(basis_centres) RW(dq_lo) RW(dq_hi)
       RW(dq_inv_w) RW(tau_v) RW(omega_q) RW(predict) RW(log_theta);
 #undef RW
   nb::class_<AFRBCCore, ControlCore>(m, "AFRBCCore")

@@ -224,23 +224,29 @@ def test_the_arm_terms_are_the_python_terms(robot, monkeypatch, rng) -> None:
 # ------------------------------------------------------ every preset, and AFRBC in the core
 @pytest.mark.parametrize("config, preset", _bundled_presets())
 @pytest.mark.parametrize("controller", ["afrbc", "region", "dls", "transpose", "servo"])
-def test_every_preset_runs_the_same_on_the_compiled_loop_or_says_why_not(config, preset,
-                                                                         controller,
-                                                                         monkeypatch) -> None:
-    """dls, transpose and servo run compiled everywhere; afrbc/region where the core covers
-    them."""
-    from elregion.controllers.afrbc.compiled import unsupported
-
+def test_every_preset_runs_the_same_on_the_compiled_loop(config, preset, controller,
+                                                        monkeypatch) -> None:
+    """Every bundled preset and controller runs compiled (the paper's included) and agrees."""
     sc, _ = load_scenario(config, preset)
     sc = apply_overrides(sc, {"controller": controller, "duration": 0.25,
                               "singularities.samples": 24})
-    monkeypatch.setenv(core.CORE_ENV, "compiled")
-    setup = build(sc, preset)
-    why = unsupported(setup.controller) if controller in ("afrbc", "region") else None
-    if why is not None:  # the Python loop runs it: nothing compiled to compare
-        assert setup.controller.compiled() is None
-        return
     _same_run(*_both_paths(sc, preset, monkeypatch))
+
+
+def test_the_paper_preset_runs_the_same(monkeypatch) -> None:
+    """Tables I/II on (q2, q̇2), the 1296-rule approximator on (q, q̇), the printed law, the
+    2.3e7 N·m spike at the start: its first 0.5 s (the slow tests run all 20 s)."""
+    sc, _ = load_scenario("exo2dof", "paper")
+    sc = apply_overrides(sc, {"duration": 0.5})
+    python, compiled = _both_paths(sc, "paper", monkeypatch)
+    assert np.nanmax(np.abs(python.tau_cmd)) > 1e6  # the spike
+    _same_run(python, compiled)
+
+
+@pytest.mark.slow
+def test_the_whole_paper_run_is_the_same(monkeypatch) -> None:
+    sc, _ = load_scenario("exo2dof", "paper")
+    _same_run(*_both_paths(sc, "paper", monkeypatch))
 
 
 _SLOW = pytest.mark.slow
@@ -274,6 +280,11 @@ _SLOW = pytest.mark.slow
                  marks=_SLOW),
     pytest.param({"regions.pull_yields": False}, marks=_SLOW),
     pytest.param({"plant.delay": 2, "plant.armature": 0.02}, marks=_SLOW),
+    pytest.param({"regions.tuning": "tables"}, marks=_SLOW),
+    pytest.param({"afrbc.approximator": "full", "afrbc.sets": 4}, marks=_SLOW),
+    pytest.param({"afrbc.approximator": "full", "afrbc.inputs": "q_dq", "afrbc.sets": 3},
+                 marks=_SLOW),
+    pytest.param({"afrbc.leakage": 0.003}, marks=_SLOW),
 ], ids=lambda o: ",".join(f"{k}={v}" for k, v in o.items()))
 def test_afrbc_options_run_the_same_on_the_compiled_loop(overrides, monkeypatch) -> None:
     sc, _ = load_scenario("exo2dof", "default")

@@ -7,10 +7,11 @@ runs in the Python loop, as it always can. The core covers what the bundled pres
 more: any arm, redundant ones with the push and posture through the task's null space (and the
 external push in the full joint space if asked); every region (sets ``q_j = c`` and
 ``q_D = c_D``, joint limits, coupled sets on the singularity measure with its gradient from the
-kinematic Hessian); the ``off`` and ``region`` tunings, every α1 and feedforward choice, the
-per-joint approximator on q or (q, q̇), internal task-space regions, the torque budget and
-guard, and the measurement filter. Not in the core: Tables I/II (``regions.tuning: tables``),
-the ``full`` approximator, a region type of one's own, and arms of more than 16 joints.
+kinematic Hessian); every tuning (``off``, ``region``, the paper's Tables I/II), every α1 and
+feedforward choice, both approximators (per joint, or the ``full`` basis over every input),
+internal task-space regions, the torque budget and guard, the σ-modification and the
+measurement filter. Not in the core: a region type of one's own, and arms of more than 16
+joints.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from elregion.core import controller_core, load_core
-from elregion.fuzzy import RegionTuner, kp_system, kx_system
+from elregion.fuzzy import RegionTuner, kp_system, kx_system, table_i_system, table_ii_system
 from elregion.fuzzy.rules import RuleBase
 from elregion.regions import JointLimitRegion, JointRegion, MeasureRegion, ValueRegion
 
@@ -33,28 +34,26 @@ def unsupported(ctrl: Any) -> str | None:
     core = load_core()
     if core is not None and ctrl.model.n > core.AFRBC_MAX_JOINTS:
         return f"more than {core.AFRBC_MAX_JOINTS} joints (its vectors are inline)"
-    if ctrl.rp.tuning == "tables":
-        return "regions.tuning = tables"
-    if ctrl.approximator is not None and ctrl.approximator.full:
-        return "afrbc.approximator = full"
     for region in ctrl.regions:
         if type(region) not in (JointRegion, JointLimitRegion, ValueRegion, MeasureRegion):
             return f"a region of type {type(region).__name__}"
     return None
 
 
+def _fuzzy_input(core: Any, var: Any) -> Any:
+    """The core's copy of a fuzzy variable (its universe, centres and Gaussian widths)."""
+    fi = core.FuzzyInput()
+    fi.gaussian = var.kind == "gaussian"
+    fi.lo, fi.hi = float(var._lo), float(var._hi)
+    fi.centres = [float(c) for c in var._ct]
+    fi.sigmas = [float(s) for s in var._st]
+    return fi
+
+
 def _rule_base(core: Any, system: RuleBase) -> Any:
     """The core's copy of a two-input rule base (its firing sets and consequent values)."""
     out = core.RuleBase2()
-    inputs = []
-    for var in system.inputs:
-        fi = core.FuzzyInput()
-        fi.gaussian = var.kind == "gaussian"
-        fi.lo, fi.hi = float(var._lo), float(var._hi)
-        fi.centres = [float(c) for c in var._ct]
-        fi.sigmas = [float(s) for s in var._st]
-        inputs.append(fi)
-    out.x1, out.x2 = inputs
+    out.x1, out.x2 = (_fuzzy_input(core, var) for var in system.inputs)
     out.rows = np.asarray(system._values, dtype=float)
     out.product = system.inference == "product"
     return out
@@ -90,6 +89,7 @@ def afrbc_core(ctrl: Any) -> tuple[Any, tuple[str, ...]] | None:
     s.tuner_external = _rule_base(core, tuners["external"].rule_base)
     s.tuner_internal = _rule_base(core, tuners["internal"].rule_base)
     s.tuner_out_min = float(tuners["external"].out_min)
+    s.table_i, s.table_ii = _rule_base(core, table_i_system), _rule_base(core, table_ii_system)
     regions = []
     for region, passable in zip(ctrl.regions, ctrl.pushes.passable):
         spec = core.RegionSpec()
@@ -116,6 +116,8 @@ def afrbc_core(ctrl: Any) -> tuple[Any, tuple[str, ...]] | None:
             if rp.tuning == "off":
                 spec.tuner = 0
                 spec.fixed = float(rp.beta if region.kind == "external" else rp.eta)
+            elif rp.tuning == "tables" and isinstance(region, JointRegion):
+                spec.tuner = 3 if region.kind == "external" else 4
             else:
                 spec.tuner = 1 if region.kind == "external" else 2
         regions.append(spec)
@@ -149,7 +151,10 @@ def afrbc_core(ctrl: Any) -> tuple[Any, tuple[str, ...]] | None:
     s.alpha_dot_filter = float(p.alpha_dot_filter)
     approx = ctrl.approximator
     s.fuzzy = approx is not None
-    if approx is not None:
+    if approx is not None and approx.full:
+        s.basis_full = True
+        s.full_inputs = [_fuzzy_input(core, var) for var in approx._full_basis.variables]
+    elif approx is not None:
         basis = approx._joint_basis
         s.basis_lo, s.basis_hi = basis._lo1.astype(float), basis._hi1.astype(float)
         s.basis_centres = np.asarray(basis._centres, dtype=float)
@@ -159,6 +164,7 @@ def afrbc_core(ctrl: Any) -> tuple[Any, tuple[str, ...]] | None:
             dlo, dhi, dcentres, dinv = basis._dq
             s.dq_lo, s.dq_hi, s.dq_centres, s.dq_inv_w = float(dlo), float(dhi), \
                 np.asarray(dcentres, dtype=float), float(dinv)
+    if approx is not None:
         s.gamma = np.asarray(approx.gamma, dtype=float)
         s.theta_max = np.asarray(approx.theta_max, dtype=float)
         s.leakage = float(approx.leakage)
