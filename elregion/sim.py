@@ -167,7 +167,8 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
 
     Args:
         setup: From :func:`build`.
-        progress: Called as ``progress(k, total)`` every 100 samples.
+        progress: Called as ``progress(k, total)`` every 100 samples (every 1000 on the
+            compiled loop).
 
     Returns:
         The result, up to the divergence if the run diverged.

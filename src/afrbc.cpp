@@ -31,6 +31,11 @@ double wrap(double d) { return py_mod(d + M_PI, 2 * M_PI) - M_PI; }
 int window(const FuzzyInput& v, double x, double* grades, int& count) {
   const auto& c = v.centres;
   const int p = static_cast<int>(c.size());
+  if (x != x) {  // NaN: every grade NaN, as Python's
+    for (int i = 0; i < p; ++i) grades[i] = kNaN;
+    count = p;
+    return 0;
+  }
   x = std::min(std::max(x, v.lo), v.hi);
   if (!v.gaussian) {
     if (x <= c[0]) {
@@ -72,7 +77,8 @@ double RuleBase2::operator()(double a, double b) const {
   if (a != a || b != b) return kNaN;
   double w1[64], w2[64];
   int n1 = 0, n2 = 0;
-  if (x1.centres.size() > 64 || x2.centres.size() > 64)
+  const auto most = static_cast<std::size_t>(kFuzzyMaxSets);
+  if (x1.centres.size() > most || x2.centres.size() > most)
     throw std::invalid_argument("at most 64 sets per fuzzy input");
   const int i = window(x1, a, w1, n1);
   const int j = window(x2, b, w2, n2);
@@ -128,8 +134,16 @@ AFRBCCore::AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec)
     if (r.joints.size() != r.values.size() || (r.shape == 2 && r.joints.empty()) ||
         (r.shape == 2 && r.revolutes.size() != r.joints.size()))
       throw std::invalid_argument("region joints: one value (and one revolute flag) each");
-    for (int j : r.joints)
-      if (j < 0 || j >= n_) throw std::invalid_argument("region joint out of range");
+    // A value region's joints are distinct (its offset vector is inline); a measure region's
+    // factors may name a joint twice (q_j = 0 and q_j = π).
+    std::vector<bool> seen(static_cast<std::size_t>(n_), false);
+    for (int j : r.joints) {
+      if (j < 0 || j >= n_ || (r.shape == 2 && seen[static_cast<std::size_t>(j)]))
+        throw std::invalid_argument("region joints: distinct joints of the arm");
+      seen[static_cast<std::size_t>(j)] = true;
+    }
+    if (r.tuner < 0 || r.tuner > 4 || (r.tuner >= 3 && r.shape != 0))
+      throw std::invalid_argument("region tuner: 0 to 2, or a table (3, 4) on a set q_j = c");
     if (r.shape == 3 && !(r.s_b > 0.0)) throw std::invalid_argument("region s_b must be > 0");
     if (r.shape == 3 && r.measure != "abs_det" && r.measure != "sigma_min" &&
         r.measure != "manipulability")
@@ -145,9 +159,10 @@ AFRBCCore::AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec)
     rows_ = 1;
     for (const auto& in : p_.full_inputs) {
       const auto sets = static_cast<Eigen::Index>(in.centres.size());
-      if (sets < 1 || sets > 64 || (in.gaussian && in.sigmas.size() != in.centres.size()))
+      if (sets < 1 || sets > kFuzzyMaxSets ||
+          (in.gaussian && in.sigmas.size() != in.centres.size()))
         throw std::invalid_argument("AFRBC spec: 1 to 64 sets per basis input");
-      if (rows_ > 1000000 / sets) throw std::invalid_argument("AFRBC spec: too many rules");
+      if (rows_ > kFuzzyMaxRules / sets) throw std::invalid_argument("AFRBC spec: too many rules");
       rows_ *= sets;
     }
   } else if (p_.fuzzy) {
@@ -633,7 +648,7 @@ void AFRBCCore::compute(double t, const Vec& q_meas, const Vec& dq_meas, const R
   if (p_.fuzzy && p_.basis_full) {  // FuzzyBasis.__call__ on (q[, q̇]), in every column
     Vec& fx = full_xi_;
     Eigen::Index len = 0;
-    double grades[64], mu[64];
+    double grades[kFuzzyMaxSets], mu[kFuzzyMaxSets];
     for (std::size_t i = 0; i < p_.full_inputs.size(); ++i) {
       const FuzzyInput& in = p_.full_inputs[i];
       const auto idx = static_cast<Eigen::Index>(i);

@@ -9,6 +9,11 @@
 
 namespace elcore {
 
+// The core's fuzzy systems and bases take at most this many sets per input, and a full basis
+// at most this many rules (the Python path has no such limit: compiled.py sends larger ones there).
+constexpr int kFuzzyMaxSets = 64;
+constexpr Eigen::Index kFuzzyMaxRules = 1000000;
+
 // elregion.fuzzy.rules.RuleBase called with two scalars (RuleBase._scalar2): Sugeno, crisp
 // consequents, centre-average defuzzification, over the firing sets only.
 struct FuzzyInput {

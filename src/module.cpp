@@ -388,4 +388,6 @@ NB_MODULE(_core, m) {
         "The closed loop of elregion.sim.simulate, the GIL released; returns the logs");
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
   m.attr("AFRBC_MAX_JOINTS") = kMaxJoints;
+  m.attr("FUZZY_MAX_SETS") = kFuzzyMaxSets;
+  m.attr("FUZZY_MAX_RULES") = kFuzzyMaxRules;
 }

@@ -420,3 +420,38 @@ def test_an_arm_beyond_the_inline_size_runs_afrbc_in_python(monkeypatch) -> None
     limit = core.load_core().AFRBC_MAX_JOINTS
     big = types.SimpleNamespace(model=types.SimpleNamespace(n=limit + 1))
     assert unsupported(big) == f"more than {limit} joints (its vectors are inline)"
+
+
+def test_a_full_basis_beyond_the_core_runs_in_python(monkeypatch) -> None:
+    """70 sets per input (4900 rules) are fine in Python; the core takes at most 64 sets."""
+    from elregion.controllers.afrbc.compiled import unsupported
+
+    monkeypatch.setenv(core.CORE_ENV, "compiled")
+    sc, _ = load_scenario("exo2dof", "default")
+    sc = apply_overrides(sc, {"duration": 0.02, "afrbc.approximator": "full", "afrbc.sets": 70})
+    setup = build(sc, "default")
+    assert unsupported(setup.controller) == "a full basis beyond 64 sets per input or 1000000 rules"
+    assert setup.controller.compiled() is None
+    assert simulate(setup).metrics()["diverged"] is False
+
+
+def test_the_core_refuses_a_malformed_region_spec(monkeypatch) -> None:
+    from elregion.controllers.afrbc.compiled import afrbc_spec
+
+    monkeypatch.setenv(core.CORE_ENV, "compiled")
+    sc, _ = load_scenario("exo2dof", "default")
+    setup = build(sc, "default")
+    mod, arm = core.load_core(), core.arm_core(setup.robot)
+    assert mod.AFRBCCore(arm, afrbc_spec(setup.controller, mod)) is not None
+    for change in ({"shape": 2, "joints": [1, 1], "values": [0.0, 0.0],
+                    "revolutes": [True, True]},  # a joint twice
+                   {"shape": 2, "joints": [0], "values": [0.0], "revolutes": [True],
+                    "tuner": 3},  # a table on a value region
+                   {"tuner": 5}):
+        spec = afrbc_spec(setup.controller, mod)
+        region = spec.regions[0]
+        for key, value in change.items():
+            setattr(region, key, value)
+        spec.regions = [region]
+        with pytest.raises(ValueError, match="region"):
+            mod.AFRBCCore(arm, spec)

@@ -26,7 +26,7 @@ from elregion.fuzzy import RegionTuner, kp_system, kx_system, table_i_system, ta
 from elregion.fuzzy.rules import RuleBase
 from elregion.regions import JointLimitRegion, JointRegion, MeasureRegion, ValueRegion
 
-__all__ = ["afrbc_core", "unsupported"]
+__all__ = ["afrbc_core", "afrbc_spec", "unsupported"]
 
 
 def unsupported(ctrl: Any) -> str | None:
@@ -34,6 +34,12 @@ def unsupported(ctrl: Any) -> str | None:
     core = load_core()
     if core is not None and ctrl.model.n > core.AFRBC_MAX_JOINTS:
         return f"more than {core.AFRBC_MAX_JOINTS} joints (its vectors are inline)"
+    approx = ctrl.approximator
+    if core is not None and approx is not None and approx.full and (
+            max(approx._full_basis.sizes) > core.FUZZY_MAX_SETS
+            or approx.rows > core.FUZZY_MAX_RULES):
+        return (f"a full basis beyond {core.FUZZY_MAX_SETS} sets per input or "
+                f"{core.FUZZY_MAX_RULES} rules")
     for region in ctrl.regions:
         if type(region) not in (JointRegion, JointLimitRegion, ValueRegion, MeasureRegion):
             return f"a region of type {type(region).__name__}"
@@ -67,6 +73,11 @@ def afrbc_core(ctrl: Any) -> tuple[Any, tuple[str, ...]] | None:
     if found is None:
         return None
     core, arm = found
+    return core.AFRBCCore(arm, afrbc_spec(ctrl, core)), tuple(ctrl.channels)
+
+
+def afrbc_spec(ctrl: Any, core: Any) -> Any:
+    """The core's ``AFRBCSpec`` of ``ctrl``: its gains, regions, fuzzy systems and filters."""
     rp, tp, p, n = ctrl.rp, ctrl.tp, ctrl.p, ctrl.model.n
     s = core.AFRBCSpec()
     s.w_A = float(ctrl.w_A)
@@ -174,4 +185,4 @@ def afrbc_core(ctrl: Any) -> tuple[Any, tuple[str, ...]] | None:
         else math.inf
     s.predict = bool(ctrl.predict)
     s.log_theta = "theta" in ctrl.channels
-    return core.AFRBCCore(arm, s), tuple(ctrl.channels)
+    return s
