@@ -6,18 +6,21 @@ sources in ``src/``):
 * the Pinocchio plant's step — classic RK4 on the articulated-body algorithm of the true model,
   with the plant's viscous and smooth Coulomb friction at every stage, τ_e in its window and
   the hard joint stops (``src/plant.cpp``, ``src/loop.cpp``);
-* the built-in controllers' law — ``afrbc`` and ``region`` (``src/afrbc.cpp``, for the
-  configurations :mod:`elregion.controllers.afrbc.compiled` lists), ``dls``, ``pinv`` and
-  ``transpose`` (``src/controllers.cpp``), on the controller's own model (``src/arm.cpp``);
+* the built-in controllers' law — ``afrbc`` and ``region`` (``src/afrbc.cpp``, every tuning,
+  approximator and region the package builds, on arms of up to 16 joints; the kinematic
+  Hessian of a measure region in ``src/measure.cpp``), ``dls``, ``pinv``, ``transpose`` and
+  ``servo`` (``src/controllers.cpp``), on the controller's own model (``src/arm.cpp``), with
+  no heap allocation in a step;
 * the closed loop of :func:`elregion.sim.simulate` with its logging, the GIL released
   (``src/loop.cpp``): measurement noise drawn up front by numpy from the seed and passed in,
-  the measurement delay, both saturations, the divergence checks. Only the regions' ρ is
-  taken afterwards, in Python, from the logged states.
+  the measurement delay, both saturations, the divergence checks; every 1000 samples it takes
+  the GIL to let a Ctrl-C through and to report progress. Only the regions' ρ is taken
+  afterwards, in Python, from the logged states.
 
 The Python code stays the readable reference: every function of the core names the Python one
-it follows and does the same operations in the same order, and ``tests/test_core.py`` runs the
-bundled presets and many options through both paths (trajectories to 1e-9 rad, every metric to
-1e-9 relative). A controller registered from Python, a subclass that overrides ``compute``, the
+it follows and does the same operations in the same order, and ``tests/test_core.py`` runs
+every bundled preset, the options one by one and every arm of the zoo through both paths
+(trajectories to 1e-9 rad, every metric to 1e-9 relative). A controller registered from Python, a subclass that overrides ``compute``, the
 MuJoCo plant and a configuration the core does not cover run in the Python loop
 (:meth:`elregion.controllers.base.Controller.compiled` returns None for them).
 
