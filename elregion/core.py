@@ -20,9 +20,10 @@ sources in ``src/``):
 The Python code stays the readable reference: every function of the core names the Python one
 it follows and does the same operations in the same order, and ``tests/test_core.py`` runs
 every bundled preset, the options one by one and every arm of the zoo through both paths
-(trajectories to 1e-9 rad, every metric to 1e-9 relative). A controller registered from Python, a subclass that overrides ``compute``, the
-MuJoCo plant and a configuration the core does not cover run in the Python loop
-(:meth:`elregion.controllers.base.Controller.compiled` returns None for them).
+(trajectories to 1e-9 rad, every metric to 1e-9 relative). A controller registered from
+Python, a subclass that overrides ``compute``, the MuJoCo plant and a configuration the core
+does not cover run in the Python loop (:meth:`elregion.controllers.base.Controller.compiled`
+returns None for them).
 
 Which path runs is chosen by the environment variable ``ELREGION_CORE``:
 

@@ -126,7 +126,7 @@ AFRBCCore::AFRBCCore(std::shared_ptr<ArmCore> arm, AFRBCSpec spec)
   need(p_.Lambda, n_, "Lambda");
   need(p_.torque_limit, n_, "torque_limit");
   if (p_.has_budget) need(p_.budget, n_, "budget");
-  if (p_.mp < 1 || p_.mp > m_) throw std::invalid_argument("AFRBC spec: mp out of range");
+  if (p_.mp < 0 || p_.mp > m_) throw std::invalid_argument("AFRBC spec: mp out of range");
   for (const auto& r : p_.regions) {
     if (r.shape < 0 || r.shape > 3) throw std::invalid_argument("region shape out of range");
     if (r.shape <= 1 && (r.joint < 0 || r.joint >= n_))

@@ -455,3 +455,29 @@ def test_the_core_refuses_a_malformed_region_spec(monkeypatch) -> None:
         spec.regions = [region]
         with pytest.raises(ValueError, match="region"):
             mod.AFRBCCore(arm, spec)
+
+
+WRIST = """<?xml version="1.0"?>
+<robot name="wrist">
+  <link name="base"/>
+""" + "".join(
+    f'''  <joint name="j{i}" type="revolute"><parent link="{parent}"/><child link="l{i}"/>
+    <origin xyz="0 0 0"/><axis xyz="{axis}"/>
+    <limit lower="-1.5" upper="1.5" effort="20" velocity="5"/></joint>
+  <link name="l{i}"><inertial><origin xyz="0 0 0"/><mass value="1"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+''' for i, parent, axis in ((1, "base", "0 0 1"), (2, "l1", "0 1 0"), (3, "l2", "1 0 0"))
+) + "</robot>\n"
+
+
+def test_a_frame_that_only_turns_runs_afrbc_on_both_paths(tmp_path, monkeypatch) -> None:
+    """A spherical wrist's centre as a pose task: no translation rows, reach 0 (the tracking
+    region takes the task length instead of 1.6 × a reach of 0, which divided by zero)."""
+    path = tmp_path / "wrist.urdf"
+    path.write_text(WRIST)
+    sc, _ = load_scenario("generic")
+    sc = apply_overrides(sc, {"urdf": str(path), "task": "pose", "duration": 1.0})
+    python, compiled = _both_paths(sc, "custom", monkeypatch)
+    metrics = python.metrics()
+    assert metrics["diverged"] is False and metrics["orientation_rmse_rad"] < 1e-3
+    _same_run(python, compiled)

@@ -104,7 +104,10 @@ class AFRBC(Controller):
             # The tracking region scales with the robot, so the pull's rate α_x k_p 2σ²/r²
             # (σ ≈ the reach) is the same on any arm: with a fixed 1 m a UR10 pulled several
             # times faster than its velocity loop and chattered, a hand hardly pulled at all.
-            task_params = dataclasses.replace(task_params, radius=TRACKING_RADIUS * model.reach)
+            # A frame that only turns (a wrist's centre: reach 0, which made the radius 0 and
+            # the pull divide by it) takes the task's length L, the scale of its angular rows.
+            scale = model.reach if model.reach > 1e-6 else model.task.length
+            task_params = dataclasses.replace(task_params, radius=TRACKING_RADIUS * scale)
         self.rp, self.tp, self.p = region_params, task_params, params
         assert task_params.radius is not None
         self.tracking_radius = float(task_params.radius)  # [m]
