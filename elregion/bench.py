@@ -1,11 +1,12 @@
 """``elregion bench``: what one control step costs, next to what Pinocchio alone costs.
 
 For each case (the exoskeleton's ``default`` preset, UR5 ``elbow_pose``, Panda ``reach``) and
-controller (afrbc, region, dls), in one process:
+controller (default afrbc, region, dls; ``--controllers`` takes any registered one), in one
+process:
 
 * ``path`` — ``python`` (the reference) or ``compiled``: a controller the compiled core
-  implements (:mod:`elregion.core`: dls, pinv, transpose) gets a row on each path, its step
-  timed inside C++ and its run on the compiled closed loop;
+  implements (:mod:`elregion.core`: afrbc, region, dls, pinv, transpose, servo) gets a row on
+  each path, its step timed inside C++ and its run on the compiled closed loop;
 * ``step_us`` — median time of one control step (``Controller.compute``, or the core's
   ``compute``) over the states of a closed-loop run, after a warm-up; ``step_us_p10``/``p90``
   give the spread;
@@ -14,14 +15,16 @@ controller (afrbc, region, dls), in one process:
   ``updateFramePlacement``, ``getFrameJacobian``, ``getFrameJacobianTimeVariation``) and the
   terms M, C, G (``crba``, ``computeCoriolisMatrix``, ``computeGeneralizedGravity``); called
   from Python on the ``python`` path, from C++ (the core's own Pinocchio) on ``compiled``;
-* ``ratio`` = step_us / pinocchio_us: how much Python adds on top;
+* ``ratio`` = step_us / pinocchio_us: how much the law (and on the Python path, Python) adds;
 * ``realtime_factor`` — simulated seconds per wall second of a closed-loop run with full
   logging (default 20 s);
 * ``fuzzy`` — the time of one scalar evaluation of each fuzzy system;
 * ``plant`` — per robot, the plant's integrator step (RK4 on ABA with friction) on the Python
   path (``python_us``) and in the compiled core (``compiled_us``, :mod:`elregion.core`);
 * ``discovery`` — per robot, one search of its singular sets (``search_s``) and a read of the
-  same result from the disk cache (``cached_s``, :mod:`elregion.discovery_cache`).
+  same result from the disk cache (``cached_s``, :mod:`elregion.discovery_cache`);
+* ``threads`` — four closed-loop runs of the first case one after the other and in four threads
+  (the compiled loop releases the GIL).
 
 Timings are wall-clock medians on whatever else the machine is doing; run it on a quiet
 machine and compare medians, not single calls.
