@@ -265,7 +265,8 @@ double AFRBCCore::region_rho(const RegionSpec& r, const VecIn& q, const Mat* J) 
       return std::sqrt(ss) / r.radius;
     }
     default: {  // MeasureRegion.rho: s with the factors of the q_j = c sets divided out
-      double s = measure_of(r.measure, J ? *J : arm_->jacobian_at(q));
+      double s = J ? measure_of_inline(r.measure, MatJ(*J))
+                   : measure_of(r.measure, arm_->jacobian_at(q));
       for (std::size_t i = 0; i < r.joints.size(); ++i) {
         const double h = std::abs(2.0 * std::sin(0.5 * (q[r.joints[i]] - r.values[i])));
         if (h < 1e-6) {

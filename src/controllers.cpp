@@ -16,19 +16,31 @@ Vec singular_values(const Mat& J) {
   return svd.singularValues();  // in decreasing order, as numpy's
 }
 
-double measure_of(const std::string& kind, const Mat& J) {
+namespace {
+
+template <typename Matrix>
+double measure_of_any(const std::string& kind, const Matrix& J) {
   if (J.rows() == 2) {  // the closed forms of SingularityMeasure.of_jacobian
     if (kind == "abs_det" && J.cols() == 2) return std::abs(J(0, 0) * J(1, 1) - J(0, 1) * J(1, 0));
-    const Mat JJt = J * J.transpose();
+    const Matrix JJt = J * J.transpose();
     const double a = JJt(0, 0), b = JJt(0, 1), c = JJt(1, 1);
     const double half = 0.5 * (a - c);
     const double root = std::sqrt(half * half + b * b);
     const double lo = std::max(0.5 * (a + c) - root, 0.0), hi = 0.5 * (a + c) + root;
     return kind == "sigma_min" ? std::sqrt(lo) : std::sqrt(lo * hi);
   }
-  const Vec sv = singular_values(J);
+  Eigen::JacobiSVD<Matrix> svd(J);
+  const auto& sv = svd.singularValues();  // in decreasing order, as numpy's
   if (kind == "sigma_min") return sv[sv.size() - 1];
   return sv.prod();
+}
+
+}  // namespace
+
+double measure_of(const std::string& kind, const Mat& J) { return measure_of_any(kind, J); }
+
+double measure_of_inline(const std::string& kind, const MatJ& J) {
+  return measure_of_any(kind, J);
 }
 
 namespace {

@@ -241,5 +241,7 @@ LoopLog run_loop(const LoopSpec& spec, ControlCore& controller, PlantCore& plant
 
 // The singularity measure s of a task Jacobian (SingularityMeasure.of_jacobian).
 double measure_of(const std::string& kind, const Mat& J);
+// The same on inline storage (no heap allocation: AFRBC's measure regions at every step).
+double measure_of_inline(const std::string& kind, const MatJ& J);
 
 }  // namespace elcore

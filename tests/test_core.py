@@ -481,3 +481,71 @@ def test_a_frame_that_only_turns_runs_afrbc_on_both_paths(tmp_path, monkeypatch)
     metrics = python.metrics()
     assert metrics["diverged"] is False and metrics["orientation_rmse_rad"] < 1e-3
     _same_run(python, compiled)
+
+
+_MALLOC_COUNTER = r"""
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <stddef.h>
+static unsigned long count = 0;
+static void* (*real_malloc)(size_t) = 0;
+void* malloc(size_t n) {
+  if (!real_malloc) real_malloc = (void* (*)(size_t))dlsym(RTLD_NEXT, "malloc");
+  __atomic_add_fetch(&count, 1, __ATOMIC_RELAXED);
+  return real_malloc(n);
+}
+unsigned long elregion_malloc_count(void) { return count; }
+"""
+
+_COUNT_STEPS = r"""
+import ctypes, json, sys
+from elregion.assembly import build
+from elregion.config import apply_overrides, load_scenario
+from elregion.sim import simulate
+from elregion.trajectories import sample_reference
+counter = ctypes.CDLL(None).elregion_malloc_count
+counter.restype = ctypes.c_ulong
+out = {}
+for config, preset in (("exo2dof", "default"), ("panda", "reach")):
+    sc, _ = load_scenario(config, preset)
+    setup = build(apply_overrides(sc, {"duration": 0.5}), preset)
+    run = simulate(setup)
+    fast = setup.controller.compiled()[0]
+    ref = sample_reference(setup.robot, setup.trajectory, run.t).at(300)
+    args = (float(run.t[300]), run.q[300], run.dq[300], ref.q_d, ref.dq_d, ref.ddq_d, ref.p_d,
+            ref.R_d, ref.dx_d, ref.ddx_d)
+    fast.time_compute(*args, 1)
+    c0 = counter(); fast.time_compute(*args, 1); c1 = counter()
+    fast.time_compute(*args, 1001); c2 = counter()
+    out[config] = ((c2 - c1) - (c1 - c0)) / 1000  # per step, the call's own overhead removed
+print(json.dumps(out))
+"""
+
+
+@pytest.mark.slow
+def test_a_compiled_afrbc_step_allocates_no_heap_memory(tmp_path) -> None:
+    """malloc counted by an LD_PRELOAD shim around 1000 compiled steps: none on the
+    exoskeleton; on the Panda (a measure region) only inside the region's gradient, so none at
+    a state outside it (sample 300 of `reach`)."""
+    import json
+    import os
+    import shutil
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        pytest.skip("no C compiler for the malloc counter")
+    src = tmp_path / "counter.c"
+    src.write_text(_MALLOC_COUNTER)
+    lib = tmp_path / "libcounter.so"
+    subprocess.run([cc, "-O2", "-shared", "-fPIC", str(src), "-o", str(lib), "-ldl"], check=True)
+    env = dict(os.environ, LD_PRELOAD=str(lib), ELREGION_CORE="compiled",
+               PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]))
+    proc = subprocess.run([sys.executable, "-c", _COUNT_STEPS], capture_output=True, text=True,
+                          env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    counts = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert counts == {"exo2dof": 0.0, "panda": 0.0}, counts
