@@ -245,7 +245,7 @@ void AFRBCCore::advance(double dt) {
   d_hat_ = u_d_hat_;
 }
 
-double AFRBCCore::region_rho(const RegionSpec& r, const VecIn& q, const Mat* J) const {
+double AFRBCCore::region_rho(const RegionSpec& r, const VecIn& q, const MatJ* J) const {
   switch (r.shape) {
     case 1: {  // JointLimitRegion.rho
       const double gap = r.upper ? r.value - q[r.joint] : q[r.joint] - r.value;
@@ -265,7 +265,7 @@ double AFRBCCore::region_rho(const RegionSpec& r, const VecIn& q, const Mat* J) 
       return std::sqrt(ss) / r.radius;
     }
     default: {  // MeasureRegion.rho: s with the factors of the q_j = c sets divided out
-      double s = J ? measure_of_inline(r.measure, MatJ(*J))
+      double s = J ? measure_of_inline(r.measure, *J)
                    : measure_of(r.measure, arm_->jacobian_at(q));
       for (std::size_t i = 0; i < r.joints.size(); ++i) {
         const double h = std::abs(2.0 * std::sin(0.5 * (q[r.joints[i]] - r.values[i])));
@@ -354,9 +354,9 @@ void AFRBCCore::pushes(const VecJ& q, const VecJ& dq, double h, const VecIn& q_d
   const int N = p_.N;
   for (Eigen::Index i = 0; i < r_; ++i) {
     const RegionSpec& reg = p_.regions[i];
-    // ρ alone first (cheap; a measure's gradient, a kinematic Hessian, only inside). The arm's
-    // J is at this q: the same calls as Robot.jacobian(q), so the same numbers.
-    const double rho_i = region_rho(reg, q, &arm_->J);
+    // ρ alone first (cheap; a measure's gradient, a kinematic Hessian, only inside). J_ is the
+    // arm's J at this q: the same calls as Robot.jacobian(q), so the same numbers.
+    const double rho_i = region_rho(reg, q, &J_);
     out.rho[i] = rho_i;
     if (rho_i >= 1.0) continue;
     if (reg.passable) {  // pass_weight of the reference's own ρ

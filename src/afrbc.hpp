@@ -126,7 +126,7 @@ class AFRBCCore : public ControlCore {
   };
   void pushes(const VecJ& q, const VecJ& dq, double h, const VecIn& q_d, Pushes& out) const;
   // Region.rho at q; J: the task Jacobian at q if known (else computed when needed).
-  double region_rho(const RegionSpec& r, const VecIn& q, const Mat* J) const;
+  double region_rho(const RegionSpec& r, const VecIn& q, const MatJ* J) const;
   // Region.distance: ρ and ∂ρ/∂q.
   double region_distance(const RegionSpec& r, const VecJ& q, VecJ& grad) const;
   double measure_distance(const RegionSpec& r, const VecIn& q, VecJ& grad) const;

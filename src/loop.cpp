@@ -153,7 +153,9 @@ LoopLog run_loop(const LoopSpec& s, ControlCore& controller, PlantCore& plant, A
     log.x.row(k) = log_arm.coordinates().transpose();
     log.tau.row(k) = tau.transpose();
     log.tau_cmd.row(k) = tau_raw.transpose();
-    log.s[k] = measure_of(s.measure, log_arm.J);
+    // On inline storage where the arm fits (no allocation at every sample).
+    log.s[k] = n <= kMaxJoints ? measure_of_inline(s.measure, MatJ(log_arm.J))
+                               : measure_of(s.measure, log_arm.J);
     if (log_arm.pose()) {
       const Mat3 R_d = ref.R_d;
       log.rot[k] = ArmCore::orientation_error(log_arm.R, R_d);
