@@ -171,6 +171,26 @@ def test_channel_panels_are_named_in_words_with_the_symbol_and_unit(afrbc_run):
         assert not re.search(r"\(\d+\)|eq\.", title + ax.get_ylabel()), title
 
 
+def test_every_channel_of_the_built_in_laws_has_a_name_in_words(afrbc_run):
+    for name in plots._other_channels(afrbc_run):
+        assert name in names.CHANNEL_NAMES, name
+
+
+def test_a_signal_constant_to_rounding_is_drawn_around_its_value_without_an_offset(afrbc_run):
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    values = 1.0 + np.array([0.0, 6e-16, -6e-16, 1.3e-15])
+    ax.plot(np.arange(4), values)
+    assert view_module._fit_scale(ax, values, 1.0, "scale", "-") == []
+    fig.canvas.draw()
+    assert ax.get_ylim() == pytest.approx((0.95, 1.05))
+    assert ax.yaxis.get_major_formatter().get_offset() == ""
+    labels = [t.get_text() for t in ax.get_yticklabels()]
+    assert "1.00" in labels or "1.0" in labels, labels
+    plt.close(fig)
+
+
 def test_a_channel_no_table_knows_is_named_by_its_declaration():
     from elregion.controllers.base import Channel
 

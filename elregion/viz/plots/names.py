@@ -71,6 +71,11 @@ CHANNEL_NAMES: dict[str, tuple[str, str, str, str]] = {
                      "kept share"),
     "torque_guard": ("factor on the corrective torque that kept the command within the "
                      "limits (1: untouched)", "", "", "guard factor"),
+    "boundary_layer": ("boundary layer of the switching term Λ sat(z₂/φ) (inf: no switching "
+                       "term)", "φ", "", ""),
+    "pull_stiffness_scale": ("share of the task pull kept to hold its joint-space stiffness "
+                             "within the velocity loop's (1: untouched)", "", "",
+                             "stiffness share"),
     # dls and pinv
     "sigma_min": ("smallest singular value of J", "σ_min", "", ""),
     "damping": ("damping of the inverse", "λ", "", ""),

@@ -150,13 +150,23 @@ def _note(ax: Axes, lines: list[str]) -> None:
 
 
 def _fit_scale(ax: Axes, values: np.ndarray, typical: float, what: str, unit: str) -> list[str]:
-    """Switch to symlog when ``values`` exceed ``typical`` a lot; notes on what was done."""
+    """Switch to symlog when ``values`` exceed ``typical`` a lot; notes on what was done.
+
+    A signal constant to rounding (a scale of 1 ± 1e-15) gets a range of ±5 % around its value,
+    not matplotlib's offset notation ("1e-12+1" over ticks of −1, 0, 1).
+    """
     v = np.asarray(values, dtype=float)
     notes = []
     bad = int(np.sum(~np.isfinite(v)))
     if bad:
         notes.append(f"{bad} non-finite sample(s) of {what} not drawn")
-    fin = np.abs(v[np.isfinite(v)])
+    finite = v[np.isfinite(v)]
+    if finite.size and np.ptp(finite) <= 1e-9 * max(1.0, float(np.max(np.abs(finite)))):
+        centre = float(np.mean(finite))
+        pad = 0.05 * abs(centre) if centre != 0 else 1.0
+        ax.set_ylim(centre - pad, centre + pad)
+        return notes
+    fin = np.abs(finite)
     if fin.size and typical > 0 and fin.max() > SYMLOG_FACTOR * typical:
         from elregion.viz.plots.ticks import use_symlog_ticks
 
