@@ -15,17 +15,21 @@ __all__ = [
     "ControllerFileError",
     "ElregionError",
     "FloatingBaseError",
+    "FrameDoesNotMove",
     "FrameNotFound",
     "InvalidMeasurement",
-    "InvalidTrajectory",
     "InvalidOutputPath",
     "InvalidParameter",
+    "InvalidTrajectory",
     "MalformedURDF",
+    "MasslessLink",
+    "MimicJointError",
     "NoActuatedJoints",
     "OutputWriteError",
     "RobotLoadError",
-    "UnknownRobot",
     "URDFNotFound",
+    "URDFTooLarge",
+    "UnknownRobot",
 ]
 
 

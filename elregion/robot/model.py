@@ -95,7 +95,8 @@ class Robot:
         frame: Name of the task frame.
         task: The task space.
         joint_names: Names of the n joints, in Pinocchio's order.
-        lower, upper: Joint position limits, shape (n,) [rad or m].
+        lower: Joint lower position limits, shape (n,) [rad or m].
+        upper: Joint upper position limits, shape (n,) [rad or m].
         effort: Joint effort limits [N·m or N], shape (n,); ``inf`` where the URDF gives none
             (or 0).
         velocity_limit: Joint velocity limits, shape (n,) [rad/s or m/s]; ``inf`` where the
@@ -128,8 +129,12 @@ class Robot:
         controlled.
 
         Raises:
-            FrameNotFound, InvalidParameter, NoActuatedJoints, MimicJointError, MasslessLink,
-            FrameDoesNotMove.
+            FrameNotFound: ``frame`` is not in the model.
+            InvalidParameter: A bad ``task``, ``lock``, ``length`` or ``q_reference``.
+            NoActuatedJoints: No joint moves the frame.
+            MimicJointError: A mimic joint would be a controlled joint.
+            MasslessLink: A moving link without mass makes M singular.
+            FrameDoesNotMove: A controlled joint never moves the frame.
         """
         self.name = name
         self.urdf_path = urdf_path
@@ -240,9 +245,17 @@ class Robot:
                 (imports yourdfpy and trimesh, about a second).
 
         Raises:
-            URDFNotFound, URDFTooLarge, MalformedURDF, FloatingBaseError, NoActuatedJoints,
-            FrameNotFound, MimicJointError, MasslessLink, FrameDoesNotMove,
-            InvalidParameter.
+            URDFNotFound: The file does not exist or cannot be read.
+            URDFTooLarge: The file exceeds a size limit.
+            MalformedURDF: It is not valid XML or not a valid URDF.
+            FloatingBaseError: The robot has a floating or planar root joint.
+            NoActuatedJoints: No joint moves the frame.
+            FrameNotFound: ``frame`` is not in the model.
+            MimicJointError: A mimic joint would be a controlled joint.
+            MasslessLink: A moving link without mass makes M singular.
+            FrameDoesNotMove: A controlled joint never moves the frame.
+            InvalidParameter: ``path`` is not a path (URDF text), or a bad ``task``,
+                ``lock``, ``length``, ``q_reference`` or ``validate``.
         """
         doc = urdf.read_urdf(path, validate=validate)
         return cls._from_document(doc, *urdf.build_document_model(doc), frame=frame, task=task,

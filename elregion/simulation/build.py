@@ -201,7 +201,8 @@ def build(scenario: Scenario, preset: str | None = None, *, robot: Robot | None 
             solved like the scenario's (:func:`task_trajectory`).
 
     Raises:
-        ElregionError subclasses for a bad robot, trajectory, q0, parameter or ``report``.
+        ElregionError: A subclass of it for a bad robot, trajectory, q0, parameter or
+            ``report``.
     """
     if preset is None:
         preset = scenario_label(scenario)

@@ -53,21 +53,28 @@ class SimulationResult:
     """One closed-loop run (rows = control samples, SI units).
 
     Attributes:
-        robot, controller, preset: Names.
+        robot: Name of the robot.
+        controller: Name of the controller.
+        preset: Name of the preset the scenario was loaded with.
         scenario: The scenario as plain data.
         joint_names: Joint names, in column order.
         task_axes: Task coordinate names.
         t: Sample times [s], shape (k,).
-        q, dq: Joint positions [rad] and velocities [rad/s] of the plant, shape (k, n).
-        q_d, dq_d: Desired joint positions and velocities.
-        x, x_d: Task coordinates and their reference [m], shape (k, m).
-        p, p_d: Task-frame position and its reference in the world [m], shape (k, 3).
+        q: Joint positions of the plant [rad], shape (k, n).
+        dq: Joint velocities of the plant [rad/s], shape (k, n).
+        q_d: Desired joint positions [rad], shape (k, n).
+        dq_d: Desired joint velocities [rad/s], shape (k, n).
+        x: Task coordinates [m], shape (k, m).
+        x_d: Their reference [m], shape (k, m).
+        p: Task-frame position in the world [m], shape (k, 3).
+        p_d: Its reference [m], shape (k, 3).
         tau: Applied (saturated) torque [N·m], shape (k, n).
         tau_cmd: Commanded torque before saturation [N·m], shape (k, n).
         gravity: True gravity torque G(q) [N·m], shape (k, n).
         s: Singularity measure s(q), shape (k,).
         rho: Normalised distance to each singular region (< 1 inside), shape (k, r).
-        region_kinds: ``external``/``internal`` of each region; region_names what it surrounds.
+        region_kinds: ``external``/``internal`` of each region.
+        region_names: What each region surrounds.
         torque_limit: Applied torque limits [N·m], shape (n,).
         position_axes: Unit rows of the task's translation axes in the world, shape (mp, 3).
         channels: What the controller logged: name → array of shape (k, *channel shape), NaN

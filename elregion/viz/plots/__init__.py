@@ -80,7 +80,7 @@ def plot_run(result: SimulationResult, out_dir: str | os.PathLike[str]) -> list[
 
     Args:
         result: The run, from :func:`elregion.simulation.loop.simulate` or
-        :func:`elregion.simulation.loop.load_result`.
+            :func:`elregion.simulation.runfile.load_result`.
         out_dir: Destination folder.
 
     Returns:
