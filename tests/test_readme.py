@@ -1,4 +1,10 @@
-"""The README's promises: its library examples run exactly as printed, from any folder."""
+"""The README's and the guides' promises: their library examples run exactly as printed, from
+any folder, and the README's set-up block is what CI runs.
+
+The examples a user copies live where they are explained: ``docs/getting-started.md`` (the
+library tour), ``docs/how-to/task-path.md`` (a task path and streamed targets),
+``docs/how-to/own-controller.md`` (a controller of one's own); the README keeps a short one.
+"""
 
 from __future__ import annotations
 
@@ -13,10 +19,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _block(marker: str) -> str:
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
+def _block(marker: str, page: str = "README.md") -> str:
+    text = (ROOT / page).read_text(encoding="utf-8")
     match = re.search(re.escape(marker) + r"\s*```(?:python)?\n(.*?)```", text, re.S)
-    assert match, f"no code block after {marker} in README.md"
+    assert match, f"no code block after {marker} in {page}"
     return match.group(1)
 
 
@@ -28,8 +34,17 @@ def _run_elsewhere(code: str, folder: Path) -> subprocess.CompletedProcess:
 
 
 @pytest.mark.slow
+def test_readme_example_runs_as_printed(tmp_path) -> None:
+    proc = _run_elsewhere(_block("<!-- readme-example -->"), tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    rmse = float(re.search(r"RMSE after 5 s: ([0-9.]+) mm", proc.stdout).group(1))
+    assert rmse < 3.5  # the reference case: 2.99 mm
+    assert "first torque [N·m]: [" in proc.stdout
+
+
+@pytest.mark.slow
 def test_library_example_runs_as_printed(tmp_path) -> None:
-    proc = _run_elsewhere(_block("<!-- api-example -->"), tmp_path)
+    proc = _run_elsewhere(_block("<!-- api-example -->", "docs/getting-started.md"), tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "q2 = 0" in proc.stdout and "q2 = π" in proc.stdout
     rmse = float(re.search(r"task RMSE ([0-9.]+) mm, diverged: False", proc.stdout).group(1))
@@ -39,7 +54,7 @@ def test_library_example_runs_as_printed(tmp_path) -> None:
 
 @pytest.mark.slow
 def test_path_example_runs_as_printed(tmp_path) -> None:
-    proc = _run_elsewhere(_block("<!-- path-example -->"), tmp_path)
+    proc = _run_elsewhere(_block("<!-- path-example -->", "docs/how-to/task-path.md"), tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "the reference can be followed" in proc.stdout
     rmse = float(re.search(r"circle: RMSE ([0-9.]+) mm", proc.stdout).group(1))
@@ -60,12 +75,12 @@ def test_add_your_own_controller_runs_as_printed(capsys) -> None:
 
     import elregion.scenario.registry as registry
 
-    code = _block("<!-- controller-example -->")
+    code = _block("<!-- controller-example -->", "docs/how-to/own-controller.md")
     assert len(code.strip().splitlines()) <= 30
     module = types.ModuleType("readme_example")  # dataclasses look their module up
     sys.modules[module.__name__] = module
     try:
-        exec(compile(code, "README.md", "exec"), module.__dict__)
+        exec(compile(code, "docs/how-to/own-controller.md", "exec"), module.__dict__)
     finally:
         registry._unregister("joint_pd")
         sys.modules.pop(module.__name__, None)

@@ -60,9 +60,10 @@ class KeyRow:
 def unit_of(doc: str) -> str:
     """The unit of a parameter: the first bracketed group of its doc without a comma.
 
-    ``"[lo, hi] of the q sets [rad]"`` → ``rad``; ``"seed of the sensor noise"`` → ``""``.
+    ``"[lo, hi] of the q sets [rad]"`` → ``rad``; ``"seed of the sensor noise"`` → ``""``; a
+    bracket glued to a word (``elregion[mujoco]``, an extra's name) is no unit.
     """
-    for group in re.findall(r"\[([^\[\]]*)\]", doc):
+    for group in re.findall(r"(?:^|(?<=\s))\[([^\[\]]*)\]", doc):
         if "," not in group and group.strip():
             return group.strip()
     return ""
