@@ -67,7 +67,7 @@ presets:
   # K2 = [1.5, 1.2], Tables I/II on q2), so that their failure is visible. Only what cannot be
   # run as printed is read: (33) as the minimum-norm solution (with a tiny ε), the Gaussian
   # membership with its square. The 1296-rule approximator on (q, q̇) of Sec. V.
-  # Two independent failures (README, "The paper preset"): a 2.3e7 N·m spike at the start
+  # Two independent failures (docs/concepts/law.md, "The paper preset"): a 2.3e7 N·m spike at the start
   # from the raw barrier gradient, and a 242 mm tracking error that stays when the spike is
   # removed (--set regions.push_max=21, or --q0=-0.5,0.72 outside the region: 241.8 mm) and
   # that no single one of the default preset's changes fixes alone.

@@ -108,7 +108,7 @@ def test_v_dot_is_nonpositive_leaving_a_region(build, beta) -> None:
 
 def test_v_rises_when_the_pull_is_capped(build) -> None:
     # The same start with the default pull cap: Δε_x is then not ∂P_x/∂x and V can grow —
-    # the cap is a deliberate deviation from the proof (README "deviations").
+    # the cap is a deliberate deviation from the proof (docs/concepts/law.md, the departures).
     regions = RegionParams(tuning="off", beta=1e-3, eta=1e-3, push_max=float("inf"))
     V = _lyapunov_run(build, "nominal", alpha1="resolved", duration=1.0, q2_start=0.12,
                       regions=regions, pull_max=3.0)

@@ -15,20 +15,19 @@ controller contract of :mod:`elregion.controllers.base`: :meth:`AFRBC.initial_st
 :meth:`AFRBC.compute` and :meth:`AFRBC.advance` on an explicit state
 (``elregion._core.AFRBCState``, read only), and the fast hardware call :meth:`step`.
 
-Where the law departs from the printed paper, and why, is stated once, in the core's sources
-and in the README ("Where the implementation departs from the printed paper"): (33) is read as
+Where the law departs from the printed paper, and why, is stated once, in the core's sources and in
+the documentation (docs/concepts/law.md, "Every departure from the printed paper"): (33) is read as
 the minimum-norm correction of a nominal velocity v0 that makes A1ᵀv = s = Δε_xᵀẋ_d (``alpha1``:
 ``min_norm``, ``simple``, ``projected``, ``resolved``); f̂ is the fuzzy approximator, Pinocchio's
 nominal model, or the model plus a fuzzy residual (``feedforward``); the switching term has a
-boundary layer, derived at every sample from what the sampled loop holds (``boundary_layer``
-null, ``loop_gain``); the push's stiffness where it starts and the pull's joint-space stiffness
-are capped by multiples of the velocity loop's bandwidth (``regions.push_stiffness``,
-``task_space.pull_stiffness``); the push and pull are fitted into a torque budget; the law reads
-a model-predicted filter of the measurement, predicted across a known measurement delay
-(``measurement_delay``) with the torques sent since. For a redundant robot (n > m) the push and
-a posture term act in the null space of the task. The readable Python statement of the same
-law, operation for operation, is the tests' reference (``tests/reference/afrbc.py``), its
-oracle.
+boundary layer, derived at every sample from what the sampled loop holds (``boundary_layer`` null,
+``loop_gain``); the push's stiffness where it starts and the pull's joint-space stiffness are
+capped by multiples of the velocity loop's bandwidth (``regions.push_stiffness``,
+``task_space.pull_stiffness``); the push and pull are fitted into a torque budget; the law reads a
+model-predicted filter of the measurement, predicted across a known measurement delay
+(``measurement_delay``) with the torques sent since. For a redundant robot (n > m) the push and a
+posture term act in the null space of the task. The readable Python statement of the same law,
+operation for operation, is the tests' reference (``tests/reference/afrbc.py``), its oracle.
 """
 
 from __future__ import annotations

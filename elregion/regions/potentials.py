@@ -13,8 +13,8 @@ scaling), so each region's push may be capped at ``push_max`` [rad/s]: its magni
 its direction kept. Because a capped 1-D field is still a gradient (of a potential with a linear
 tail), the capped push of a set ``q_j = c`` remains the gradient of a potential.
 
-Task space, eqs. (16)–(22) and (28)–(30), read as follows (the README lists every departure
-from the print):
+Task space, eqs. (16)–(22) and (28)–(30), read as follows (docs/concepts/law.md lists every
+departure from the print):
 
 * tracking region (16): f_E = Σ_j (Δx_j / r)^{N_e} − 1 with a constant radius r [m];
 * P_E (17) = (k_p/N)(1 − min(0, f_E)^N); its gradient is

@@ -116,7 +116,7 @@ far below it (a full-limit sinusoid at f moves 4·f·Δt of the limit per sample
 exoskeleton reference's 0.13 Hz), and what makes the per-sample change large, amplified sensor
 noise and limit cycles, acts sample by sample, so its share per sample is the measure of it.
 The factor 1 % (the torque travels its whole limit every 100 samples on average; 400 N·m/s for
-40 N·m at 1 kHz) is a choice, between what the README's tables measure: the noise-driven
+40 N·m at 1 kHz) is a choice, between what the documented results measure: the noise-driven
 torques of every bundled controller (``torque_alternation`` ≈ ½) move at most 0.78 % of the
 limit per sample (the servo baseline on TIAGo; on the UR5 ``elbow`` 0.59 %; AFRBC on the
 exoskeleton 0.024 %), the limit cycles 1.4–3.4 % (the exoskeleton with its model 20 % light
