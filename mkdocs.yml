@@ -36,6 +36,9 @@ theme:
       primary: indigo
       accent: indigo
 
+extra_css:
+  - assets/extra.css
+
 hooks:
   - docs/hooks.py
 

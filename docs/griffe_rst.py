@@ -16,6 +16,7 @@ import griffe
 _ROLE = re.compile(r":(?:py:)?(mod|func|class|meth|attr|data|exc|obj):`(~?)([^`]+)`")
 _MATH_INLINE = re.compile(r"^(?P<indent>[ \t]*)\.\. math::[ \t]+(?P<formula>\S.*)$", re.M)
 _MATH_BLOCK = re.compile(r"^[ \t]*\.\. math::[ \t]*$\n", re.M)
+_LITERAL = re.compile(r"(?<=\S)::$", re.M)  # "calls::" before a literal block reads "calls:"
 # Two bracketed groups side by side, "[v; ω] [m/s, rad/s]", would read as a Markdown reference link.
 _ADJACENT_BRACKETS = re.compile(r"\](\s*)\[(?=[^\]`]*\])")
 _CODE = re.compile(r"(``.*?``|`[^`]*`)", re.S)
@@ -49,6 +50,7 @@ def _rewrite(text: str, obj: griffe.Object) -> str:
     text = _ROLE.sub(role, text)
     text = "".join(part if i % 2 else _ADJACENT_BRACKETS.sub(r"]\1\\[", part)
                    for i, part in enumerate(_CODE.split(text)))
+    text = _LITERAL.sub(":", text)
     text = _MATH_INLINE.sub(lambda m: f"\n{m['indent']}    {m['formula']}\n", text)
     return _MATH_BLOCK.sub("\n", text)
 
