@@ -15,7 +15,7 @@ from collections.abc import Callable
 
 from elregion.exceptions import ConfigError
 
-__all__ = ["exact", "number", "number_list", "parse_number", "whole_number"]
+__all__ = ["exact", "finite_number", "number", "number_list", "parse_number", "whole_number"]
 
 
 def exact(value: float) -> str:
@@ -31,6 +31,21 @@ def exact(value: float) -> str:
     if abs(v - whole) <= 4 * math.ulp(v) and abs(whole) < 2**63:
         return str(int(whole))
     return f"{v:.12g}"
+
+def finite_number(value: object) -> float | None:
+    """A stored value (a metric of a JSON or CSV row) as a finite float, else None.
+
+    None, a bool, text that is not a number, NaN and ±inf are all None: a metric that is missing
+    or was not measured, never a number a comparison could use.
+    """
+    if value is None or isinstance(value, bool):
+        return None
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
 
 _INF_WORDS = {"inf": math.inf, "+inf": math.inf, ".inf": math.inf, "-inf": -math.inf,
               "-.inf": -math.inf, "infinity": math.inf, "-infinity": -math.inf}

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from elregion.exceptions import ConfigError
-from elregion.parsing import exact, parse_number
+from elregion.parsing import exact, finite_number, parse_number
 
 
 @pytest.mark.parametrize("value, text", [
@@ -25,3 +26,12 @@ def test_bounds_are_printed_in_full() -> None:
     assert str(e.value) == "--steps: expected a number <= 1000000, got '2000000'"
     with pytest.raises(ConfigError, match="expected a number >= 0.001, got '0'"):
         parse_number("0", "--duration", minimum=0.001)
+
+
+@pytest.mark.parametrize("value, expected", [
+    (1, 1.0), (0.5, 0.5), ("2e-3", 0.002), (np.float32(1.5), 1.5),
+    (None, None), (True, None), (False, None), ("x", None), ([], None),
+    (float("nan"), None), (float("inf"), None), ("-inf", None),
+])
+def test_a_stored_metric_is_a_finite_number_or_none(value, expected) -> None:
+    assert finite_number(value) == expected

@@ -84,6 +84,8 @@ from typing import Any
 
 import numpy as np
 
+from elregion.parsing import finite_number
+
 __all__ = ["CHATTER_STEP_RATIO", "COMMAND_RATIO_TOLERANCE", "INTEGER_METRICS", "METRICS",
            "ORIENTATION_RMSE_LIMIT_RAD", "POSITION_RMSE_LIMIT_M", "RMSE_WINDOW_START_S",
            "SATURATION_FRACTION_LIMIT", "SETTLING_BAND", "STATUSES", "RunStatus",
@@ -351,16 +353,6 @@ class RunStatus:
         return "; ".join(self.reasons)
 
 
-def _number(value: Any) -> float | None:
-    if value is None or isinstance(value, bool):
-        return None
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
-
-
 def run_status(metrics: Mapping[str, Any], *, pose: bool | None = None) -> RunStatus:
     """The status of a run from its metrics alone: the one rule of the module docstring.
 
@@ -379,31 +371,31 @@ def run_status(metrics: Mapping[str, Any], *, pose: bool | None = None) -> RunSt
     found: dict[str, list[str]] = {s: [] for s in STATUSES}
     if metrics.get("diverged") is True:
         found["diverged"].append("the run diverged")
-    rmse = _number(metrics.get("task_rmse_m"))
+    rmse = finite_number(metrics.get("task_rmse_m"))
     if rmse is None:
         found["failed_to_track"].append("no finite position RMSE")
     elif rmse > POSITION_RMSE_LIMIT_M:
         found["failed_to_track"].append(
             f"position RMSE {rmse * 1e3:.3g} mm > {POSITION_RMSE_LIMIT_M * 1e3:g} mm")
     if pose:
-        rot = _number(metrics.get("orientation_rmse_rad"))
+        rot = finite_number(metrics.get("orientation_rmse_rad"))
         if rot is None:
             found["failed_to_track"].append("no finite orientation RMSE")
         elif rot > ORIENTATION_RMSE_LIMIT_RAD:
             found["failed_to_track"].append(
                 f"orientation RMSE {rot:.3g} rad > {ORIENTATION_RMSE_LIMIT_RAD:g} rad")
-    ratio = _number(metrics.get("max_torque_ratio"))
+    ratio = finite_number(metrics.get("max_torque_ratio"))
     if ratio is not None and ratio > 1.0 + COMMAND_RATIO_TOLERANCE:
         found["saturated"].append(f"commanded torque up to {ratio:.3g}× a joint's limit")
-    fraction = _number(metrics.get("saturation_fraction"))
+    fraction = finite_number(metrics.get("saturation_fraction"))
     if fraction is not None and fraction > SATURATION_FRACTION_LIMIT:
         found["saturated"].append(f"torque at its limit in {fraction:.2%} of the window's "
                                   f"samples > {SATURATION_FRACTION_LIMIT:.0%}")
-    step = _number(metrics.get("torque_step_ratio"))
-    sweeps = _number(metrics.get("torque_range_sweeps"))
+    step = finite_number(metrics.get("torque_step_ratio"))
+    sweeps = finite_number(metrics.get("torque_range_sweeps"))
     if step is not None and step > CHATTER_STEP_RATIO and (sweeps is None or sweeps > 1.0):
-        rate = _number(metrics.get("torque_rate_nm_s"))
-        alternation = _number(metrics.get("torque_alternation"))
+        rate = finite_number(metrics.get("torque_rate_nm_s"))
+        alternation = finite_number(metrics.get("torque_alternation"))
         detail = [f"mean rate {rate:.4g} N·m/s"] if rate is not None else []
         if sweeps is not None:
             detail.append(f"{sweeps:.3g} sweeps of its range")

@@ -8,12 +8,12 @@ message) are the engine's statuses, kept. Every function here is pure: metrics i
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
+from elregion.parsing import finite_number
 from elregion.simulation.metrics import (
     CHATTER_STEP_RATIO,
     ORIENTATION_RMSE_LIMIT_RAD,
@@ -30,16 +30,6 @@ STATUSES = (*RUN_STATUSES, "failed")
 """A zoo or sweep run's statuses: those of the rule, and ``failed`` (the run raised)."""
 
 
-def _number(value: Any) -> float | None:
-    if value is None or isinstance(value, bool):
-        return None
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
-
-
 def torque_ratio(max_commanded_nm: float | None, effort_limit_nm: Sequence[float]) -> float | None:
     """The largest commanded |τ| over the largest effort limit [-].
 
@@ -47,7 +37,7 @@ def torque_ratio(max_commanded_nm: float | None, effort_limit_nm: Sequence[float
     no larger than the largest one. None without a commanded torque, or when some joint has no
     limit (inf): the largest |τ| may then be that joint's, which no limit bounds.
     """
-    value = _number(max_commanded_nm)
+    value = finite_number(max_commanded_nm)
     limits = np.asarray(effort_limit_nm, dtype=float)
     if value is None or not limits.size or not np.all(np.isfinite(limits) & (limits > 0)):
         return None

@@ -18,26 +18,17 @@ Pure functions of the rows.
 
 from __future__ import annotations
 
-import math
 import statistics
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from elregion.parsing import finite_number
+
 __all__ = ["GOAL_SHARE", "Duel", "duels", "losses", "summarize"]
 
 GOAL_SHARE = 0.75
 """The share of cases in which AFRBC should be as good (issue 26)."""
-
-
-def _num(v: Any) -> float | None:
-    if v is None or isinstance(v, bool):
-        return None
-    try:
-        x = float(v)
-    except (TypeError, ValueError):
-        return None
-    return x if math.isfinite(x) else None
 
 
 @dataclass(frozen=True)
@@ -126,10 +117,11 @@ def duels(rows: Iterable[Mapping[str, Any]], a: str = "afrbc", b: str = "region_
         if rb is None:
             continue
         out.append(Duel(*key, str(ra.get("status")), str(rb.get("status")),
-                        _num(ra.get("task_rmse_m")), _num(rb.get("task_rmse_m")),
-                        _num(ra.get("effort_minus_gravity_window_nm2s")),
-                        _num(rb.get("effort_minus_gravity_window_nm2s")),
-                        _num(ra.get("torque_rate_nm_s")), _num(rb.get("torque_rate_nm_s"))))
+                        finite_number(ra.get("task_rmse_m")), finite_number(rb.get("task_rmse_m")),
+                        finite_number(ra.get("effort_minus_gravity_window_nm2s")),
+                        finite_number(rb.get("effort_minus_gravity_window_nm2s")),
+                        finite_number(ra.get("torque_rate_nm_s")),
+                        finite_number(rb.get("torque_rate_nm_s"))))
     return out
 
 
