@@ -276,25 +276,12 @@ class Controller(ABC):
         Raises:
             InvalidMeasurement: A value is missing, not finite or of the wrong shape.
         """
-        n = self.model.n
-        for name, v in (("q", q), ("dq", dq)):
-            kind = np.asarray(v).dtype.kind
-            if kind not in "iuf":  # complex (its imaginary part), bool, text: not a measurement
-                raise InvalidMeasurement(name, v, f"{n} real numbers (not {np.asarray(v).dtype})")
-        try:
-            t = float(t)
-            q = np.asarray(q, dtype=float)
-            dq = np.asarray(dq, dtype=float)
-        except (TypeError, ValueError) as e:
-            raise InvalidMeasurement("sample", (t, q, dq), "a time [s] and two arrays of "
-                                     f"{n} numbers") from e
+        t, q, dq = self._as_sample(t, q, dq)
         if not np.isfinite(t):
             raise InvalidMeasurement("t", t, "a finite time [s]")
         for name, v, unit in (("q", q, "rad"), ("dq", dq, "rad/s")):
-            if v.shape != (n,):
-                raise InvalidMeasurement(name, v.shape, f"shape ({n},) [{unit}]")
             if not np.all(np.isfinite(v)):
-                raise InvalidMeasurement(name, v.tolist(), f"{n} finite values [{unit}]")
+                raise InvalidMeasurement(name, v.tolist(), f"{self.model.n} finite values [{unit}]")
         return t, q, dq
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:

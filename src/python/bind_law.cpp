@@ -24,22 +24,6 @@ struct PyLaw {
   std::unique_ptr<AFRBCWork> work;
 };
 
-ReferenceSample reference_from(const nb::tuple& r, Eigen::Index n, Eigen::Index m) {
-  require(nb::len(r) == 8, "a reference: (q_d, dq_d, ddq_d, p_d, R_d, x_d, dx_d, ddx_d)");
-  ReferenceSample s;
-  s.q_d = nb::cast<Vec>(r[0]);
-  s.dq_d = nb::cast<Vec>(r[1]);
-  s.ddq_d = nb::cast<Vec>(r[2]);
-  s.p_d = nb::cast<Vec3>(r[3]);
-  s.R_d = nb::cast<Mat3>(r[4]);
-  s.x_d = nb::cast<Vec>(r[5]);
-  s.dx_d = nb::cast<Vec>(r[6]);
-  s.ddx_d = nb::cast<Vec>(r[7]);
-  require(s.q_d.size() == n && s.dq_d.size() == n && s.ddq_d.size() == n &&
-              s.x_d.size() == m && s.dx_d.size() == m && s.ddx_d.size() == m,
-          "the reference needs n joint and m task values");
-  return s;
-}
 
 nb::dict gains_dict(const AFRBCGains& g) {
   nb::dict d;
@@ -149,7 +133,8 @@ void bind_fuzzy(nb::module_& law) {
 
 }
 
-void bind_pieces(nb::module_& law) {
+// The measurement filter, its prediction across a delay, and the gains held to the loop.
+void bind_filter_pieces(nb::module_& law) {
   law.def("measurement_filter",
           [](double tau_v, double omega_q, const Vec& q_hat, const Vec& v_hat, const Vec& d_hat,
              const Vec& a_hat, const Vec& q, const Vec& dq, double h) {
@@ -199,6 +184,10 @@ void bind_pieces(nb::module_& law) {
           },
           "M"_a, "K2_matrix"_a, "bandwidth"_a, "K2"_a, "Lambda"_a, "h"_a, "loop_gain"_a,
           "velocity_noise"_a, "tau_v"_a, "φ [rad/s] of Λ sat(z2/φ) that a loop sampled every h holds");
+}
+
+// The region pushes and task potentials, the torque budget and guard, the virtual control.
+void bind_pieces(nb::module_& law) {
   law.def("region_push",
           [](double rho, const Vec& grad, double scale, double coefficient, double alpha_s,
              int N, double push_max) {
@@ -444,7 +433,7 @@ void bind_law_class(nb::module_& m) {
         const AFRBCLaw& law = *l.law;
         require(q.size() == law.n() && dq.size() == law.n(), "q, dq: one value per joint");
         check_state(law, state);
-        const ReferenceSample r = reference_from(ref, law.n(), law.model()->m());
+        const ReferenceSample r = reference_tuple(ref, law.n(), law.model()->m());
         AFRBCOutput out;
         law.resize(out);
         law.compute(*l.work, t, q, dq, r.view(), state, out);
@@ -557,6 +546,7 @@ void bind_law_class(nb::module_& m) {
 void bind_law(nb::module_& m) {
   nb::module_ law = m.def_submodule("law", "the pieces of AFRBC's law, each bound for its test");
   bind_fuzzy(law);
+  bind_filter_pieces(law);
   bind_pieces(law);
   bind_schema(law);
   bind_state(m);

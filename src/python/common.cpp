@@ -78,4 +78,21 @@ nb::list channel_list(const std::vector<ChannelSpec>& channels) {
   return out;
 }
 
+ReferenceSample reference_tuple(const nb::tuple& r, Eigen::Index n, Eigen::Index m) {
+  require(nb::len(r) == 8, "a reference: (q_d, dq_d, ddq_d, p_d, R_d, x_d, dx_d, ddx_d)");
+  ReferenceSample s;
+  s.q_d = nb::cast<Vec>(r[0]);
+  s.dq_d = nb::cast<Vec>(r[1]);
+  s.ddq_d = nb::cast<Vec>(r[2]);
+  s.p_d = nb::cast<Vec3>(r[3]);
+  s.R_d = nb::cast<Mat3>(r[4]);
+  s.x_d = nb::cast<Vec>(r[5]);
+  s.dx_d = nb::cast<Vec>(r[6]);
+  s.ddx_d = nb::cast<Vec>(r[7]);
+  require(s.q_d.size() == n && s.dq_d.size() == n && s.ddq_d.size() == n &&
+              s.x_d.size() == m && s.dx_d.size() == m && s.ddx_d.size() == m,
+          "the reference needs n joint and m task values");
+  return s;
+}
+
 }  // namespace elregion::py

@@ -31,6 +31,10 @@ specs::json::value to_spec(nb::handle h);
 // A closed loop's logs as a dict of arrays (what elregion.simulation.loop reads).
 nb::dict log_dict(LoopLog&& log);
 
+// A reference sample from Python's 8-tuple (q_d, dq_d, ddq_d, p_d, R_d, x_d, dx_d, ddx_d), checked
+// for n joint and m task values.
+ReferenceSample reference_tuple(const nb::tuple& r, Eigen::Index n, Eigen::Index m);
+
 // A Python list of (name, shape) for channels.
 nb::list channel_list(const std::vector<ChannelSpec>& channels);
 

@@ -10,16 +10,39 @@
 #include <nanobind/stl/unique_ptr.h>
 
 #include <chrono>
+#include <utility>
 
 namespace nb = nanobind;
 using namespace nb::literals;
 using namespace elregion;
 using elregion::py::PythonRaised;
 using elregion::py::log_dict;
+using elregion::py::reference_tuple;
 using elregion::py::to_spec;
 namespace specs = elregion::specs;
 
 namespace {
+
+// Runs f (which calls into Python) with the GIL held: a Python exception is restored in Python's
+// error indicator and unwinds the C++ loop as PythonRaised; a failed conversion is a TypeError
+// (`wrong_type`) unless an exception raised inside it (a Ctrl-C while numpy copied an array)
+// is pending, which is then the error; and an exception left pending by a conversion that
+// succeeded (the signal handler ran inside it) is raised now, not as a SystemError at the next
+// call into Python.
+template <typename F>
+void call_python(F&& f, const char* wrong_type) {
+  nb::gil_scoped_acquire gil;
+  try {
+    f();
+  } catch (nb::python_error& e) {
+    e.restore();
+    throw PythonRaised{};
+  } catch (const nb::cast_error&) {
+    if (PyErr_Occurred() == nullptr) PyErr_SetString(PyExc_TypeError, wrong_type);
+    throw PythonRaised{};
+  }
+  if (PyErr_Occurred() != nullptr) throw PythonRaised{};
+}
 
 // A controller written in Python joins the loop through this trampoline: `adapter` is
 // elregion.controllers.base.LoopAdapter (the Python contract: initial_state, compute, advance,
@@ -87,22 +110,7 @@ class PythonLaw : public Law {
  private:
   template <typename F>
   void call(F&& f) {
-    nb::gil_scoped_acquire gil;
-    try {
-      f();
-    } catch (nb::python_error& e) {
-      e.restore();
-      throw PythonRaised{};
-    } catch (const nb::cast_error&) {
-      // A conversion that failed because an exception was raised inside it (a Ctrl-C while
-      // numpy copied an array) is that exception, not a type error.
-      if (PyErr_Occurred() == nullptr)
-        PyErr_SetString(PyExc_TypeError, "a Python controller returned values of the wrong type");
-      throw PythonRaised{};
-    }
-    // A conversion that succeeded with an exception pending (the signal handler ran inside
-    // it): raise it now, not as a SystemError at the next call into Python.
-    if (PyErr_Occurred() != nullptr) throw PythonRaised{};
+    call_python(std::forward<F>(f), "a Python controller returned values of the wrong type");
   }
   nb::object adapter_;
   std::vector<ChannelSpec> channels_;
@@ -152,22 +160,7 @@ class PythonEngine : public PlantEngine {
  private:
   template <typename F>
   void call(F&& f) {
-    nb::gil_scoped_acquire gil;
-    try {
-      f();
-    } catch (nb::python_error& e) {
-      e.restore();
-      throw PythonRaised{};
-    } catch (const nb::cast_error&) {
-      // A conversion that failed because an exception was raised inside it (a Ctrl-C while
-      // numpy copied an array) is that exception, not a type error.
-      if (PyErr_Occurred() == nullptr)
-        PyErr_SetString(PyExc_TypeError, "a Python plant returned values of the wrong type");
-      throw PythonRaised{};
-    }
-    // A conversion that succeeded with an exception pending (the signal handler ran inside
-    // it): raise it now, not as a SystemError at the next call into Python.
-    if (PyErr_Occurred() != nullptr) throw PythonRaised{};
+    call_python(std::forward<F>(f), "a Python plant returned values of the wrong type");
   }
   nb::object plant_;
   int nv_;
@@ -179,22 +172,6 @@ Vec checked(const Vec& v, Eigen::Index n, const char* name) {
   return v;
 }
 
-ReferenceSample reference_tuple(const nb::tuple& r, Eigen::Index n, Eigen::Index m) {
-  require(nb::len(r) == 8, "a reference: (q_d, dq_d, ddq_d, p_d, R_d, x_d, dx_d, ddx_d)");
-  ReferenceSample s;
-  s.q_d = nb::cast<Vec>(r[0]);
-  s.dq_d = nb::cast<Vec>(r[1]);
-  s.ddq_d = nb::cast<Vec>(r[2]);
-  s.p_d = nb::cast<Vec3>(r[3]);
-  s.R_d = nb::cast<Mat3>(r[4]);
-  s.x_d = nb::cast<Vec>(r[5]);
-  s.dx_d = nb::cast<Vec>(r[6]);
-  s.ddx_d = nb::cast<Vec>(r[7]);
-  require(s.q_d.size() == n && s.dq_d.size() == n && s.ddq_d.size() == n &&
-              s.x_d.size() == m && s.dx_d.size() == m && s.ddx_d.size() == m,
-          "the reference needs n joint and m task values");
-  return s;
-}
 
 using DArray = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 // A rotation (3, 3) in either memory order (pinocchio.SE3.rotation is column-major).
