@@ -39,7 +39,6 @@ def _plants(robot, **plant):
 
 def test_the_compiled_step_is_the_python_step(robot, rng) -> None:
     robot.model.armature = np.full(robot.n, 0.02)  # the plant's unmodelled rotor inertia
-    robot.data = robot.model.createData()
     compiled, python = _plants(robot, viscous=0.3, coulomb=0.7)
     for _ in range(20):
         q = rng.uniform(robot.sample_lower, robot.sample_upper)

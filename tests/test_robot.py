@@ -5,6 +5,9 @@ Reading and checking URDF files is tested in test_urdf.py.
 
 from __future__ import annotations
 
+import sys
+import threading
+
 import numpy as np
 import pytest
 
@@ -287,3 +290,29 @@ def test_one_joint_robots(write_urdf) -> None:
         find_singular_sets(pendulum)
 
 
+
+
+def test_threads_sharing_one_robot_get_their_own_jacobians() -> None:
+    # A Jacobian is two Pinocchio calls on a workspace (the joints', then the frame's); with one
+    # workspace per robot, another thread could compute at its own q in between (found by the
+    # cache's concurrent-writers test, whose check of each set then failed).
+    robot = Robot.from_name("exo2dof")
+    qs = [np.array([0.3, 0.5]), np.array([1.0, -2.0]), np.array([-0.7, 2.9]), np.array([2.0, 0.1])]
+    expected = [robot.jacobian(q) for q in qs]
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads as often as Python allows
+    wrong = []
+    try:
+        def work(k: int) -> None:
+            for _ in range(3000):
+                if not np.array_equal(robot.jacobian(qs[k]), expected[k]):
+                    wrong.append(k)
+
+        threads = [threading.Thread(target=work, args=(k,)) for k in range(len(qs))]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    finally:
+        sys.setswitchinterval(old)
+    assert wrong == []

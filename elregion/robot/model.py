@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import copy
 import os
+import threading
 from pathlib import Path
 from typing import NamedTuple
 
@@ -171,7 +172,7 @@ class Robot:
                 "1-DoF revolute or prismatic joints only (ball/spherical joints are unsupported)",
             )
         self.model = model
-        self.data = model.createData()
+        self._per_thread = threading.local()  # Pinocchio's workspace of each thread (data)
         self.frame = frame
         self.frame_id = model.getFrameId(frame)
         self.joint_names = list(model.names)[1:]
@@ -317,7 +318,6 @@ class Robot:
             other.model.inertias[i] = pin.Inertia(
                 inertia.mass * scale, inertia.lever.copy(), inertia.inertia * scale
             )
-        other.data = other.model.createData()
         other.mass_scale = self.mass_scale * scale
         return other
 
@@ -333,6 +333,28 @@ class Robot:
         return make_task_space(task, length, self.n, self.frame, jacobians, reach)
 
     # ------------------------------------------------------------------ queries
+    @property
+    def data(self) -> pin.Data:
+        """Pinocchio's workspace of :attr:`model` for the calling thread.
+
+        Each thread has its own: Pinocchio's algorithms write their results into it, and a
+        Jacobian is two calls (the joints', then the frame's), between which another thread
+        sharing one workspace could compute at another configuration.
+        """
+        data = getattr(self._per_thread, "data", None)
+        if data is None:
+            data = self._per_thread.data = self.model.createData()
+        return data
+
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_per_thread"]  # a copy or an unpickled robot makes its own workspaces
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._per_thread = threading.local()
+
     def __repr__(self) -> str:
         return (
             f"Robot({self.name!r}, n={self.n}, joints={self.joint_names}, frame={self.frame!r}, "

@@ -214,8 +214,7 @@ def build(scenario: Scenario, preset: str | None = None, *, robot: Robot | None 
     plant_robot = robot
     if np.any(armature > 0):
         plant_robot = robot.with_mass_scale(1.0)  # a copy of the true model, its own data
-        plant_robot.model.armature = armature
-        plant_robot.data = plant_robot.model.createData()
+        plant_robot.model.armature = armature  # its workspaces are made from it when first used
     if scenario.plant.payload > 0:
         plant_robot = with_payload(plant_robot, scenario.plant.payload)
     plant = make_plant(plant_robot, scenario.plant, dt=scenario.dt,
@@ -323,13 +322,12 @@ def with_payload(robot: Robot, mass: float) -> Robot:
     """
     import pinocchio as pin
 
-    other = robot.with_mass_scale(1.0)  # a copy with its own model and data
+    other = robot.with_mass_scale(1.0)  # a copy with its own model (and workspaces, made when used)
     frame = other.model.frames[other.frame_id]
     joint = int(frame.parentJoint)
     point = pin.Inertia(float(mass), np.asarray(frame.placement.translation, dtype=float),
                         np.zeros((3, 3)))
     other.model.inertias[joint] = other.model.inertias[joint] + point
-    other.data = other.model.createData()
     return other
 
 
