@@ -20,3 +20,6 @@ add_executable(ros2_check ros2_check.cpp "${ROS2_EXAMPLE}/src/elregion_controlle
 target_include_directories(ros2_check PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/ros2_stub/include"
                            "${ROS2_EXAMPLE}/include")
 target_link_libraries(ros2_check PRIVATE elregion::core)
+
+# Not a check: the machine's own timing tail beside the hardware call's (docs/results/speed.md).
+add_executable(machine_jitter machine_jitter.cpp)
