@@ -70,14 +70,8 @@ class PythonLaw : public Law {
       nb::object out = adapter_.attr("compute")(
           t, Vec(q), Vec(dq), Vec(r.q_d), Vec(r.dq_d), Vec(r.ddq_d), Vec3(r.p_d), Mat3(r.R_d),
           Vec(r.x_d), Vec(r.dx_d), Vec(r.ddx_d));
-      nb::tuple res = nb::cast<nb::tuple>(out);
-      require(res.size() == 3, "a Python controller's compute must return (tau, tau_raw, log)");
-      tau = nb::cast<Vec>(res[0]);
-      tau_raw = nb::cast<Vec>(res[1]);
-      const Vec flat = nb::cast<Vec>(res[2]);
-      require(tau.size() == n_ && tau_raw.size() == n_ && flat.size() == columns_,
-              "a Python controller's output has the wrong size");
-      std::copy(flat.data(), flat.data() + flat.size(), log);
+      unpack(out, "a Python controller's compute must return (tau, tau_raw, log)", tau, tau_raw,
+             log);
     });
   }
   void advance(double dt) override { call([&] { adapter_.attr("advance")(dt); }); }
@@ -90,14 +84,8 @@ class PythonLaw : public Law {
           first, dt, t, Vec(q), Vec(dq), Vec(r.q_d), Vec(r.dq_d), Vec(r.ddq_d), Vec3(r.p_d),
           Mat3(r.R_d), Vec(r.x_d), Vec(r.dx_d), Vec(r.ddx_d));
       if (out.is_none()) return;
-      nb::tuple res = nb::cast<nb::tuple>(out);
-      require(res.size() == 3, "a Python controller's step must return (tau, tau_raw, log)");
-      tau = nb::cast<Vec>(res[0]);
-      tau_raw = nb::cast<Vec>(res[1]);
-      const Vec flat = nb::cast<Vec>(res[2]);
-      require(tau.size() == n_ && tau_raw.size() == n_ && flat.size() == columns_,
-              "a Python controller's output has the wrong size");
-      std::copy(flat.data(), flat.data() + flat.size(), log);
+      unpack(out, "a Python controller's step must return (tau, tau_raw, log)", tau, tau_raw,
+             log);
       kept = true;
     });
     return kept;
@@ -111,6 +99,17 @@ class PythonLaw : public Law {
   template <typename F>
   void call(F&& f) {
     call_python(std::forward<F>(f), "a Python controller returned values of the wrong type");
+  }
+  // (tau, tau_raw, log) from the adapter's result, checked for n joints and the log's columns.
+  void unpack(const nb::object& out, const char* shape, Vec& tau, Vec& tau_raw, double* log) {
+    nb::tuple res = nb::cast<nb::tuple>(out);
+    require(res.size() == 3, shape);
+    tau = nb::cast<Vec>(res[0]);
+    tau_raw = nb::cast<Vec>(res[1]);
+    const Vec flat = nb::cast<Vec>(res[2]);
+    require(tau.size() == n_ && tau_raw.size() == n_ && flat.size() == columns_,
+            "a Python controller's output has the wrong size");
+    std::copy(flat.data(), flat.data() + flat.size(), log);
   }
   nb::object adapter_;
   std::vector<ChannelSpec> channels_;
