@@ -143,7 +143,7 @@ def test_the_trampolines_adapter_holds_its_controller_and_advances_a_computed_sa
         hold) -> None:
     import gc
 
-    from elregion.controllers.base import LoopAdapter
+    from elregion.controllers.adapter import LoopAdapter
 
     setup = hold(0.1)
     ctrl = _Constant(setup.model, [1.0, -2.0])

@@ -28,13 +28,13 @@ doc); ``compute`` puts their values in ``Output.log`` and the simulator records 
 The simulator's closed loop is the compiled core's (:mod:`elregion.core`). A built-in law runs
 there as it is; any other controller — a user's, or a subclass of a built-in that replaces
 ``compute``, ``advance`` or ``initial_state`` — joins the same loop through a trampoline
-(:class:`LoopAdapter`) that calls its own methods, so nothing a user overrides is skipped.
+(:class:`~elregion.controllers.adapter.LoopAdapter`) that calls its own methods, so nothing a
+user overrides is skipped.
 """
 
 from __future__ import annotations
 
 import math
-import weakref
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -55,7 +55,7 @@ from elregion.trajectories import (
     solve_path,
 )
 
-__all__ = ["Channel", "Controller", "LoopAdapter", "Output", "reference_tuple"]
+__all__ = ["Channel", "Controller", "Output", "reference_tuple"]
 
 _NO_LOG: Mapping[str, Any] = {}
 _ZERO_TWIST = np.zeros(6)
@@ -164,7 +164,8 @@ class Controller(ABC):
         """This controller as the core's loop runs it (``elregion._core.Law``).
 
         A built-in law gives the core's own; any other controller, a trampoline that calls its
-        :meth:`initial_state`, :meth:`compute` and :meth:`advance` (:class:`LoopAdapter`).
+        :meth:`initial_state`, :meth:`compute` and :meth:`advance`
+        (:class:`~elregion.controllers.adapter.LoopAdapter`).
         ``weak``: the trampoline holds this controller weakly (the controller's own hardware
         call, which it owns: a strong reference would be a cycle through C++ that Python's
         garbage collector cannot see).
@@ -172,6 +173,7 @@ class Controller(ABC):
         law = self._builtin_law()
         if law is not None:
             return law
+        from elregion.controllers.adapter import LoopAdapter
         from elregion.core import load_core
 
         # A channel of no values (AFRBC's k_x without task regions: shape (0,)) has no column
@@ -532,96 +534,3 @@ class Controller(ABC):
 def reference_tuple(ref: Reference) -> tuple:
     """A reference as the core takes it: (q_d, dq_d, ddq_d, p_d, R_d, x_d, dx_d, ddx_d)."""
     return (ref.q_d, ref.dq_d, ref.ddq_d, ref.p_d, ref.R_d, ref.x_d, ref.dx_d, ref.ddx_d)
-
-
-class LoopAdapter:
-    """A controller written in Python as the core's loop drives it (its trampoline's target).
-
-    The loop calls :meth:`reset`, then per sample :meth:`compute` and :meth:`advance`; the
-    controller's explicit state and last output are kept here, so one controller may run in
-    several loops at once (:meth:`fresh` gives each its own adapter).
-
-    Args:
-        controller: The controller (its ``initial_state``, ``compute``, ``advance``).
-        weak: Hold it by a weak reference (see :meth:`Controller.core_law`).
-    """
-
-    def __init__(self, controller: Controller, *, weak: bool = False) -> None:
-        self._weak = weak
-        # One of the two: the controller itself, or a weak reference to it.
-        self._strong: Controller | None = None if weak else controller
-        self._ref: weakref.ReferenceType[Controller] | None = \
-            weakref.ref(controller) if weak else None
-        self.layout = [(name, tuple(ch.shape)) for name, ch in controller.channels.items()]
-        self.columns = sum(math.prod(shape) for _, shape in self.layout)
-        self.state: Any = None
-        self.out: Output | None = None
-
-    @property
-    def controller(self) -> Controller:
-        """The controller this adapter drives."""
-        if self._strong is not None:
-            return self._strong
-        controller = None if self._ref is None else self._ref()
-        if controller is None:
-            raise ReferenceError("the controller of this hardware call is gone")
-        return controller
-
-    def fresh(self) -> LoopAdapter:
-        """An adapter of the same controller, in its initial state."""
-        return LoopAdapter(self.controller, weak=self._weak)
-
-    def try_step(self, first: bool, dt: float, t: float, q: np.ndarray, dq: np.ndarray,
-                 *ref: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """The hardware call's step, kept only if its torque is finite.
-
-        The state advanced by ``dt`` (afresh at the first), the output computed; None and
-        nothing changed when the torque is not finite.
-        """
-        state = self.controller.initial_state() if first or self.out is None else \
-            self.controller.advance(self.state, self.out, dt)
-        kept_state, kept_out = self.state, self.out
-        self.state = state
-        try:
-            tau, tau_raw, flat = self.compute(t, q, dq, *ref)
-        except BaseException:
-            self.state, self.out = kept_state, kept_out
-            raise
-        if not (np.all(np.isfinite(tau)) and np.all(np.isfinite(tau_raw))):
-            self.state, self.out = kept_state, kept_out
-            return None
-        return tau, tau_raw, flat
-
-    def reset(self) -> None:
-        """The controller's initial state."""
-        self.state = self.controller.initial_state()
-        self.out = None
-
-    def compute(self, t: float, q: np.ndarray, dq: np.ndarray, q_d: np.ndarray,
-                dq_d: np.ndarray, ddq_d: np.ndarray, p_d: np.ndarray, R_d: np.ndarray,
-                x_d: np.ndarray, dx_d: np.ndarray, ddx_d: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The controller's output at one sample: (τ, τ_raw, its channels flattened)."""
-        ref = Reference(float(t), q_d, dq_d, ddq_d, p_d, R_d, x_d, dx_d, ddx_d)
-        out = self.controller.compute(float(t), q, dq, self.state, ref)
-        self.out = out
-        flat = np.full(self.columns, np.nan)
-        start = 0
-        for name, shape in self.layout:
-            size = math.prod(shape)
-            if name in out.log:
-                flat[start:start + size] = np.broadcast_to(
-                    np.asarray(out.log[name], dtype=float), shape).ravel()
-            start += size
-        return (np.asarray(out.tau, dtype=float), np.asarray(out.tau_raw, dtype=float), flat)
-
-    def advance(self, dt: float) -> None:
-        """The state after the last sample, ``dt`` [s] later.
-
-        Raises:
-            RuntimeError: No sample was computed since :meth:`reset` (the loop computes one
-                before it advances; ``advance`` needs its output).
-        """
-        if self.out is None:
-            raise RuntimeError("advance before compute: no output to advance the state from")
-        self.state = self.controller.advance(self.state, self.out, dt)

@@ -45,7 +45,7 @@ void call_python(F&& f, const char* wrong_type) {
 }
 
 // A controller written in Python joins the loop through this trampoline: `adapter` is
-// elregion.controllers.base.LoopAdapter (the Python contract: initial_state, compute, advance,
+// elregion.controllers.adapter.LoopAdapter (the Python contract: initial_state, compute, advance,
 // the log flattened by its channels). Every call takes the GIL.
 class PythonLaw : public Law {
  public:
