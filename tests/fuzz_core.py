@@ -349,11 +349,47 @@ def _spec(e: dict, steps: int = 20) -> Any:
     return spec, plant
 
 
-_SPEC_FIELDS = ("steps", "delay", "q0", "dq0", "torque_limit", "noise_q", "noise_dq", "q_d",
+_SPEC_FIELDS = ("steps", "first", "delay", "q0", "dq0", "torque_limit", "noise_q", "noise_dq", "q_d",
                 "dq_d", "ddq_d", "p_d", "R_d", "x_d", "dx_d", "ddx_d", "measure",
                 "divergence_speed")
 _PLANT_FIELDS = ("dt", "substeps", "lower", "upper", "joint_limits", "tau_ext", "has_window",
                  "window_start", "window_end", "runaway")
+
+
+_ARRAYS = ("noise_q", "noise_dq", "q_d", "dq_d", "ddq_d", "p_d", "R_d", "x_d", "dx_d", "ddx_d")
+
+
+def _loop_chunks(f: Fuzz, e: dict, law: Any, engine: Any, arm: Any) -> None:
+    """core.Loop: chunks out of order, empty, past the end, after the end, and bad fields."""
+    core = e["core"]
+
+    def chunks(*parts: tuple[int, int], field: str | None = None, bad: Any = None) -> Any:
+        whole, _ = _spec(e)
+        loop = core.Loop(law.controller(), engine, arm, whole)
+        out = None
+        for first, rows in parts:
+            s, _ = _spec(e)
+            for name in _ARRAYS:
+                values = getattr(whole, name)
+                setattr(s, name, values[max(first, 0):max(first, 0) + rows] if len(values)
+                        else values)
+            s.first = first
+            if field is not None:
+                setattr(s, field, bad)
+            out = loop.run(s)
+        return out
+
+    f.call("Loop whole", chunks, (0, 21))
+    f.call("Loop two chunks", chunks, (0, 7), (7, 14))
+    for label, parts in [("gap", ((0, 7), (9, 12))), ("again", ((0, 7), (0, 7))),
+                         ("first -1", ((-1, 5),)), ("no rows", ((0, 0),)),
+                         ("past the end", ((0, 7), (7, 30))), ("after the end", ((0, 21), (21, 1)))]:
+        f.call(f"Loop {label}", chunks, *parts)
+    for name in ("steps", "delay", "torque_limit", "first"):
+        for label, bad in variants(getattr(_spec(e)[0], name)):
+            f.call(f"Loop second chunk {name}={label}",
+                   lambda k=name, b=bad: chunks((0, 7), (7, 14), field=k, bad=b))
+    f.each("Loop", core.Loop, law.controller(), engine, arm, _spec(e)[0], None, keep=(4,))
 
 
 def group_loop(f: Fuzz, e: dict) -> None:
@@ -383,6 +419,7 @@ def group_loop(f: Fuzz, e: dict) -> None:
                 s.plant = p
                 return core.run(law.controller(), engine, arm, s, None)
             f.call(f"run plant.{name}={label}", plant_then_run)
+    _loop_chunks(f, e, law, engine, arm)
     f.call("run progress raises", core.run, law.controller(), engine, arm, _spec(e, 3000)[0],
            lambda k, total: 1 / 0)
     f.call("run progress not callable", core.run, law.controller(), engine, arm,

@@ -97,6 +97,12 @@ class Scenario:
                             "afrbc, region, dls, pinv, transpose, ...")
     duration: float = param(20.0, "float", "run length [s]", lo=0, lo_open=True)
     dt: float = param(0.001, "float", "control period [s]", lo=0, lo_open=True)
+    log_every: int | None = param(None, "int", "keep one control sample in this many in the "
+                                  "run's logs (arrays, run file, plots) [samples]; the metrics "
+                                  "are of every sample whatever it is (null: every sample while "
+                                  "the logs fit in 256 MiB, else the fewest that fit, so that a "
+                                  "run at the sample limit stays under 1 GB)", lo=1,
+                                  nullable=True)
     q0: Any = param(None, "vector", "initial joint positions [rad] (null: q_d(0))",
                     nullable=True)
     dq0: Any = param(None, "vector", "initial joint velocities [rad/s] (null: zero)",

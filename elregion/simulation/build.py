@@ -127,7 +127,7 @@ class _Inputs:
     torque_limit: np.ndarray
 
 
-MAX_LOG_BYTES = 2 * 1024**3  # what the arrays of one run may take
+MAX_LOG_BYTES = 2 * 1024**3  # what the kept arrays of one run may take (log_every set)
 
 
 def check_inputs(robot: Robot, scenario: Scenario) -> _Inputs:
@@ -143,12 +143,15 @@ def check_inputs(robot: Robot, scenario: Scenario) -> _Inputs:
     robot.require_task_rank()
     n, m = robot.n, robot.task.dim
     samples = int(round(scenario.duration / scenario.dt)) + 1
-    log_bytes = samples * (13 * n + 2 * m + 24) * 8  # states, torques, references, channels
-    if log_bytes > MAX_LOG_BYTES:
-        raise InvalidParameter("duration", scenario.duration,
-                               f"a run whose arrays fit in {MAX_LOG_BYTES / 1024**3:g} GiB: "
-                               f"{samples} samples of a {n}-joint robot need about "
-                               f"{log_bytes / 1024**3:.3g} GiB")
+    # The logs keep one sample in log_every (null: as many as fit in 256 MiB).
+    kept = samples if scenario.log_every is None else (samples - 1) // scenario.log_every + 2
+    log_bytes = kept * (13 * n + 2 * m + 24) * 8  # states, torques, references, channels
+    if scenario.log_every is not None and log_bytes > MAX_LOG_BYTES:
+        raise InvalidParameter("log_every", scenario.log_every,
+                               f"logs that fit in {MAX_LOG_BYTES / 1024**3:g} GiB: {kept} kept "
+                               f"samples of a {n}-joint robot need about "
+                               f"{log_bytes / 1024**3:.3g} GiB (raise log_every, or leave it "
+                               "null to keep as many as fit in 256 MiB)")
     spec = controller_spec(scenario.controller)
     if spec.param_section is not None:
         spec.check_params(scenario.section(spec.param_section), robot)

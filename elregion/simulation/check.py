@@ -133,11 +133,35 @@ def _s(seconds: float) -> str:
     return f"{seconds:.3g} s"
 
 
-def _time(mask: np.ndarray, t: np.ndarray, dt: float) -> tuple[float, float | None]:
-    """Time a mask of samples holds [s] (each sample stands for dt), and its first time."""
-    if not np.any(mask):
-        return 0.0, None
-    return float(np.count_nonzero(mask) * dt), float(t[int(np.argmax(mask))])
+_CHUNK = 65_536  # sample times checked at once
+
+
+class _Tally:
+    """Per mask (a region, a joint's limits, the reach): how many samples hold it, and when.
+
+    With the extremes the findings report (smallest ρ, largest excess and residual).
+    """
+
+    def __init__(self, regions: int, joints: int) -> None:
+        self.counts: dict = {}
+        self.first: dict = {}
+        self.min_rho = [math.inf] * regions
+        self.max_excess = [-math.inf] * joints
+        self.max_residual: float | None = None
+        self.starts: str | None = None
+
+    def add(self, key: object, mask: np.ndarray, t: np.ndarray) -> None:
+        if not np.any(mask):
+            return
+        self.counts[key] = self.counts.get(key, 0) + int(np.count_nonzero(mask))
+        if key not in self.first:
+            self.first[key] = float(t[int(np.argmax(mask))])
+
+    def time(self, key: object, dt: float) -> tuple[float, float | None]:
+        """Time the mask holds [s] (each sample stands for dt), and its first time."""
+        if key not in self.counts:
+            return 0.0, None
+        return float(self.counts[key] * dt), self.first[key]
 
 
 def check_reference(robot: Robot, trajectory: Trajectory, report: SingularityReport | None = None,
@@ -174,32 +198,47 @@ def check_reference(robot: Robot, trajectory: Trajectory, report: SingularityRep
         raise InvalidParameter("duration, dt", (duration, dt), "a time >= 0 and a step > 0 [s]")
     if not (math.isfinite(tolerance) and tolerance > 0):
         raise InvalidParameter("tolerance", tolerance, "a task error > 0 [m]")
-    t = np.arange(int(round(duration / dt)) + 1) * dt
-    q_d = np.atleast_2d(np.asarray(trajectory.joint(t)[0], dtype=float))
-    residual = trajectory.residual(t)
-    unreachable, first_unreachable, max_residual = 0.0, None, None
-    if residual is not None:
-        residual = np.asarray(residual, dtype=float)
-        max_residual = float(np.max(residual)) if residual.size else 0.0
-        unreachable, first_unreachable = _time(~(residual <= tolerance), t, dt)
-    found, starts = [], None
-    for region in regions:
-        rho = np.asarray(region.rho_of_states(q_d), dtype=float)
-        inside = rho < 1.0
-        if not np.any(inside):
-            continue
-        seconds, first = _time(inside, t, dt)
-        found.append(RegionFinding(region.describe(), region.kind, seconds, first,
-                                   float(np.nanmin(rho))))
-        if inside[0] and starts is None:
-            starts = region.describe()
+    rows = int(round(duration / dt)) + 1
+    tally = _Tally(len(regions), robot.n)
+    for lo in range(0, rows, _CHUNK):  # a chunk of the sample times at a time: bounded memory
+        t = np.arange(lo, min(lo + _CHUNK, rows)) * dt
+        q_d = np.atleast_2d(np.asarray(trajectory.joint(t)[0], dtype=float))
+        residual = trajectory.residual(t)
+        if residual is not None:
+            residual = np.asarray(residual, dtype=float)
+            if residual.size:
+                tally.max_residual = max(tally.max_residual or 0.0, float(np.max(residual)))
+            elif tally.max_residual is None:
+                tally.max_residual = 0.0
+            tally.add("unreachable", ~(residual <= tolerance), t)
+        for i, region in enumerate(regions):
+            rho = np.asarray(region.rho_of_states(q_d), dtype=float)
+            inside = rho < 1.0
+            tally.add(i, inside, t)
+            if np.any(inside):
+                tally.min_rho[i] = min(tally.min_rho[i], float(np.nanmin(rho)))
+            if lo == 0 and inside[0] and tally.starts is None:
+                tally.starts = region.describe()
+        for j in range(robot.n):
+            excess = np.maximum(robot.lower[j] - q_d[:, j], q_d[:, j] - robot.upper[j])
+            tally.add(("joint", j), excess > 1e-9, t)
+            if np.any(excess > 1e-9):
+                tally.max_excess[j] = max(tally.max_excess[j], float(np.max(excess)))
+    unreachable, first_unreachable = tally.time("unreachable", dt)
+    max_residual = tally.max_residual
+    found = []
+    for i, region in enumerate(regions):
+        seconds, first = tally.time(i, dt)
+        if first is not None:
+            found.append(RegionFinding(region.describe(), region.kind, seconds, first,
+                                       tally.min_rho[i]))
     beyond = []
     for j, name in enumerate(robot.joint_names):
-        excess = np.maximum(robot.lower[j] - q_d[:, j], q_d[:, j] - robot.upper[j])
-        out = excess > 1e-9
-        if np.any(out):
-            beyond.append({"joint": name, "beyond_s": _time(out, t, dt)[0],
-                           "max_excess": float(np.max(excess))})
+        seconds, first = tally.time(("joint", j), dt)
+        if first is not None:
+            beyond.append({"joint": name, "beyond_s": seconds,
+                           "max_excess": tally.max_excess[j]})
+    starts = tally.starts
     return ReferenceCheck(duration_s=float(duration), tolerance_m=float(tolerance),
                           unreachable_s=unreachable, first_unreachable_s=first_unreachable,
                           max_residual_m=max_residual, regions=tuple(found), starts_inside=starts,

@@ -31,22 +31,27 @@ import time
 import weakref
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from elregion.controllers.base import Channel
-from elregion.core import arm
 from elregion.plants import PinocchioPlant, Plant, make_plant
 from elregion.plants.base import RUNAWAY_SPEED
 from elregion.plants.base import rk4 as _rk4  # noqa: F401  (its old home, for callers of _rk4)
 from elregion.scenario.config import scenario_to_dict
 from elregion.simulation.build import Setup
+from elregion.simulation.chunks import CHUNK_SAMPLES, Streamed, run_chunks, thinning
 from elregion.singular.measure import SingularityMeasure
-from elregion.trajectories import ReferenceSamples, sample_reference
 
-__all__ = ["DIVERGENCE_SPEED", "SimulationResult", "loop_inputs", "simulate"]
+__all__ = ["DIVERGENCE_SPEED", "LOG_BUDGET_BYTES", "SimulationResult", "log_every", "loop_inputs",
+           "simulate"]
 
 DIVERGENCE_SPEED = RUNAWAY_SPEED  # [rad/s]: a joint faster than this has left physics behind
+LOG_BUDGET_BYTES = 256 * 2**20
+"""With ``log_every`` null, a run keeps every sample in its logs while they hold at most this
+much (estimated as :func:`run_bytes` does), else one sample in the fewest that fit [bytes]: a
+run at the sample limit holds its chunk and 256 MiB of logs."""
 
 
 @dataclass(frozen=True)
@@ -96,6 +101,11 @@ class SimulationResult:
             period that ends at each sample, before a hard stop acted (row 0: q0's) [rad or m],
             shape (k, n) (:mod:`elregion.plants`); None for a run saved without it.
         engine: The plant's engine (``pinocchio`` or ``mujoco``).
+        log_every: The arrays keep the samples k with k % log_every == 0, and the last
+            (``log_every`` of the scenario: 1 keeps them all).
+        full_rate_metrics: With log_every > 1, the metrics of every sample, taken as the run
+            ran (what :meth:`metrics` returns: the thinned arrays cannot give them); None
+            when the arrays hold every sample.
     """
 
     robot: str
@@ -135,10 +145,12 @@ class SimulationResult:
     period: float | None = None
     joint_limit_excess: np.ndarray | None = None
     engine: str = "pinocchio"
+    log_every: int = 1
+    full_rate_metrics: Mapping[str, Any] | None = None
 
     @property
     def dt(self) -> float:
-        """Control period [s]."""
+        """Spacing of the logged samples [s]: the control period, times :attr:`log_every`."""
         return float(self.t[1] - self.t[0]) if len(self.t) > 1 else 0.0
 
     @property
@@ -153,27 +165,59 @@ class SimulationResult:
         return self.channels.get(name)
 
     def metrics(self) -> dict:
-        """The metrics of :func:`elregion.simulation.metrics.compute_metrics`."""
+        """The metrics of every sample.
+
+        :func:`elregion.simulation.metrics.compute_metrics` of the arrays, or the
+        :attr:`full_rate_metrics` of a run that kept only some samples.
+        """
+        if self.full_rate_metrics is not None:
+            return dict(self.full_rate_metrics)
         from elregion.simulation.metrics import compute_metrics  # metrics reads the result
 
         return compute_metrics(self)
 
 
-def run_bytes(setup: Setup) -> int:
-    """What a run of ``setup`` holds at its peak [bytes], estimated from what it logs.
-
-    Every sample keeps the plant's state and torques (6 n values), the task coordinates and
-    tool position, the measure, the regions' ρ and the controller's channels; the reference and
-    the noise it runs on are kept twice (Python's arrays and the loop's); the metrics work on
-    copies of a few of them (×1.5). Measured on the exoskeleton: 354 MB of peak RSS for 200 s,
-    this estimate 1.5 KB a sample.
-    """
+def _per_sample(setup: Setup) -> tuple[int, int, int]:
+    """Values a run holds per sample: (logged, kept reference, loop inputs)."""
     n, m = setup.robot.n, setup.robot.task.dim
     channels = sum(math.prod(ch.shape) for ch in setup.controller.channels.values())
     logged = 6 * n + m + 3 + 2 + channels + len(setup.regions)
-    inputs = 2 * (3 * n + 12 + 3 * m) + 4 * n
-    steps = int(round(setup.scenario.duration / setup.scenario.dt)) + 1
-    return int(8 * steps * (logged + inputs) * 1.5)
+    return logged, 2 * n + m + 3, 2 * (3 * n + 12 + 3 * m) + 4 * n
+
+
+def _rows(setup: Setup) -> int:
+    return int(round(setup.scenario.duration / setup.scenario.dt)) + 1
+
+
+def log_every(setup: Setup) -> int:
+    """The run keeps one sample in this many in its logs.
+
+    The scenario's ``log_every``, or (null) the fewest whose logs fit in
+    :data:`LOG_BUDGET_BYTES`.
+    """
+    every = setup.scenario.log_every
+    if every is not None:
+        return int(every)
+    logged, refs, _ = _per_sample(setup)
+    return thinning(_rows(setup), 8 * 1.5 * (logged + refs), LOG_BUDGET_BYTES)
+
+
+def run_bytes(setup: Setup) -> int:
+    """What a run of ``setup`` holds at its peak [bytes], estimated from what it logs.
+
+    Every kept sample holds the plant's state and torques (6 n values), the task coordinates
+    and tool position, the measure, the regions' ρ, the controller's channels and the
+    reference; the chunk that runs (:data:`~elregion.simulation.chunks.CHUNK_SAMPLES` at most)
+    holds those at every sample and the loop's inputs twice (Python's arrays and the loop's);
+    the metrics work on copies of a few of them (×1.5). A run of one chunk: 1.5 KB a sample
+    on the exoskeleton (354 MB of peak RSS measured for 200 s, before the chunks).
+    """
+    logged, refs, inputs = _per_sample(setup)
+    rows = _rows(setup)
+    if rows <= CHUNK_SAMPLES:
+        return int(8 * rows * (logged + inputs) * 1.5)
+    kept = (rows - 1) // log_every(setup) + 2
+    return int(8 * 1.5 * (kept * (logged + refs) + CHUNK_SAMPLES * (logged + inputs)))
 
 
 def _available_bytes() -> int | None:
@@ -252,22 +296,20 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
     robot, controller = setup.robot, setup.controller
     channel_info = dict(controller.channels)
     check_memory(setup)
-    steps, t, noise_q, noise_dq = loop_inputs(setup)
+    steps = _rows(setup) - 1
+    every = log_every(setup)
     # The controller's trajectory: the one it tracks (set on it after the build, that one).
     trajectory = controller.trajectory if controller.trajectory is not None else \
         setup.trajectory
-    ref: ReferenceSamples = sample_reference(robot, trajectory, t)
     stepper = _plant_of(setup)
     limit = setup.torque_limit
     regions = setup.regions
     start = time.perf_counter()
-    logged = _run(setup, stepper, steps, ref, noise_q, noise_dq, progress)
-    log_q, log_dq, log_x, log_p, log_tau, log_cmd, log_g, log_s, log_rot, log_rho, log_excess, \
-        logs, diverged, diverged_at, last = logged
+    run = _run(setup, stepper, steps, trajectory, every, progress)
     wall = time.perf_counter() - start
     if progress is not None:
-        progress(steps if not diverged else last, steps)
-    keep = slice(0, last + 1)
+        progress(steps if not run.diverged else run.last, steps)
+    logs = run.logs
     result = SimulationResult(
         robot=robot.name,
         controller=controller.name,
@@ -275,21 +317,21 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         scenario=scenario_to_dict(sc),
         joint_names=tuple(robot.joint_names),
         task_axes=robot.task.axes,
-        t=t[keep],
-        q=log_q[keep],
-        dq=log_dq[keep],
-        q_d=ref.q_d[keep],
-        dq_d=ref.dq_d[keep],
-        x=log_x[keep],
-        x_d=ref.x_d[keep],
-        p=log_p[keep],
-        p_d=ref.p_d[keep],
-        tau=log_tau[keep],
-        tau_cmd=log_cmd[keep],
-        gravity=log_g[keep],
-        s=log_s[keep],
-        rho=log_rho[keep],
-        channels={name: values[keep] for name, values in logs.items()},
+        t=logs["t"],
+        q=logs["q"],
+        dq=logs["dq"],
+        q_d=logs["q_d"],
+        dq_d=logs["dq_d"],
+        x=logs["x"],
+        x_d=logs["x_d"],
+        p=logs["p"],
+        p_d=logs["p_d"],
+        tau=logs["tau"],
+        tau_cmd=logs["tau_cmd"],
+        gravity=logs["gravity"],
+        s=logs["s"],
+        rho=logs["rho"],
+        channels=run.channels,
         channel_info=channel_info,
         region_kinds=tuple(r.kind for r in regions),
         region_names=tuple(r.describe() for r in regions),
@@ -299,13 +341,15 @@ def simulate(setup: Setup, *, progress: Callable[[int, int], None] | None = None
         base_point=robot.base_point(),
         torque_limit=limit.copy(),
         position_axes=robot.task.position_axes.copy(),
-        orientation_error=None if log_rot is None else log_rot[keep],
-        diverged=diverged,
-        diverged_at=diverged_at,
+        orientation_error=logs.get("rot"),
+        diverged=run.diverged,
+        diverged_at=run.diverged_at,
         wall_time=wall,
         period=trajectory.period,
-        joint_limit_excess=log_excess[keep],
+        joint_limit_excess=logs["excess"],
         engine=stepper.engine,
+        log_every=every,
+        full_rate_metrics=run.metrics,
     )
     # Not a field (not saved, not compared): what elregion.export_html draws the robot from.
     object.__setattr__(result, "_setup", setup)
@@ -324,10 +368,11 @@ def _plant_lock(stepper: Plant) -> threading.Lock | None:
         return _PYTHON_PLANTS.setdefault(stepper, threading.Lock())
 
 
-def _run(setup: Setup, stepper: Plant, steps: int, ref: ReferenceSamples,
-         noise_q: np.ndarray | None, noise_dq: np.ndarray | None,
-         progress: Callable[[int, int], None] | None) -> tuple:
-    """The closed loop in the compiled core (src/core/loop.cpp), with the GIL released.
+def _run(setup: Setup, stepper: Plant, steps: int, trajectory: Any, every: int,
+         progress: Callable[[int, int], None] | None) -> Streamed:
+    """The closed loop in the compiled core (src/core/loop.cpp), the GIL released, in chunks.
+
+    :func:`~elregion.simulation.chunks.run_chunks` runs it.
 
     Every 1000 samples it takes the GIL to let a Ctrl-C through (a KeyboardInterrupt raised
     from inside the run) and to call ``progress(k, steps)``; an exception ``progress`` raises
@@ -336,45 +381,22 @@ def _run(setup: Setup, stepper: Plant, steps: int, ref: ReferenceSamples,
     from elregion.core import load_core
 
     core = load_core()
-    sc, robot, n = setup.scenario, setup.robot, setup.robot.n
-    controller = setup.controller
+    sc, robot = setup.scenario, setup.robot
     spec = core.LoopSpec()
     spec.steps, spec.delay = steps, sc.plant.delay
     spec.q0, spec.dq0 = setup.q0, setup.dq0
     spec.torque_limit = setup.torque_limit
     spec.plant = stepper.plant_spec()
-    empty = np.zeros((0, n))
-    spec.noise_q = empty if noise_q is None else noise_q
-    spec.noise_dq = empty if noise_dq is None else noise_dq
-    spec.q_d, spec.dq_d, spec.ddq_d = ref.q_d, ref.dq_d, ref.ddq_d
-    spec.p_d, spec.R_d = ref.p_d, ref.R_d.reshape(len(ref.t), 9)
-    spec.x_d, spec.dx_d, spec.ddx_d = ref.x_d, ref.dx_d, ref.ddx_d
     spec.measure = SingularityMeasure(robot, setup.report.measure).kind
     spec.divergence_speed = DIVERGENCE_SPEED
     lock = _plant_lock(stepper)
     if lock is not None:
         lock.acquire()
     try:
-        out = core.run(controller.core_law(), stepper.core_engine(), arm(robot), spec,
-                       progress)
+        return run_chunks(setup, stepper, steps, trajectory, every, spec, core, progress)
     finally:
         if lock is not None:
             lock.release()
-    info = controller.channels
-    logs, column = {}, 0
-    for name, ch in info.items():  # the loop's columns, channel after channel, each flattened
-        size = int(np.prod(ch.shape))
-        logs[name] = out["channels"][:, column:column + size].reshape(steps + 1, *ch.shape)
-        column += size
-    rot = out["rot"] if robot.task.kind == "pose" else None
-    last = int(out["last"])
-    regions = setup.regions
-    rho = np.full((steps + 1, len(regions)), np.nan)
-    for i, region in enumerate(regions):  # ρ from the logged states
-        rho[:last + 1, i] = region.rho_of_states(out["q"][:last + 1])
-    return (out["q"], out["dq"], out["x"], out["p"], out["tau"], out["tau_cmd"], out["gravity"],
-            out["s"], rot, rho, out["excess"], logs, bool(out["diverged"]),
-            float(out["diverged_at"]) if out["diverged"] else None, last)
 
 
 def _plant_of(setup: Setup) -> Plant:

@@ -77,7 +77,6 @@ A joint without a finite limit is judged neither for saturation nor for chatter.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -85,6 +84,7 @@ from typing import Any
 import numpy as np
 
 from elregion.parsing import finite_number
+from elregion.simulation.accumulate import MetricsAccumulator
 
 __all__ = ["CHATTER_STEP_RATIO", "COMMAND_RATIO_TOLERANCE", "INTEGER_METRICS", "METRICS",
            "ORIENTATION_RMSE_LIMIT_RAD", "POSITION_RMSE_LIMIT_M", "RMSE_WINDOW_START_S",
@@ -158,19 +158,6 @@ INTEGER_METRICS = ("region_entries",)
 """The metrics that are counts (whole numbers); the rest are floats, or ``diverged``."""
 
 
-def _finite(v: float | None) -> float | None:
-    return float(v) if v is not None and math.isfinite(v) else None
-
-
-def _largest(excess: np.ndarray | None) -> float | None:
-    """The largest finite entry of ``excess`` (0 for an empty one), or None without it."""
-    if excess is None:
-        return None
-    values = np.asarray(excess, dtype=float)
-    values = values[np.isfinite(values)]
-    return float(values.max()) if values.size else 0.0
-
-
 def window_start(t: np.ndarray) -> float:
     """Start of the evaluation window [s]: 5 s, or half of a run shorter than 10 s."""
     if len(t) == 0:
@@ -179,54 +166,6 @@ def window_start(t: np.ndarray) -> float:
     if span >= 2 * RMSE_WINDOW_START_S:
         return float(t[0]) + RMSE_WINDOW_START_S
     return float(t[0]) + 0.5 * span
-
-
-def _steps(tau: np.ndarray, limit: np.ndarray | None
-           ) -> tuple[float | None, float | None, float | None]:
-    """``torque_step_ratio``, ``torque_range_sweeps``, ``torque_alternation`` (module doc).
-
-    Args:
-        tau: Applied torques over the window [N·m], shape (k, n).
-        limit: The torque limits [N·m], shape (n,), or None.
-    """
-    if limit is None or len(tau) < 3:
-        return None, None, None
-    limit = np.asarray(limit, dtype=float)
-    judged = np.flatnonzero(np.isfinite(limit) & (limit > 0))
-    if not judged.size:
-        return None, None, None
-    steps = np.diff(tau[:, judged], axis=0)
-    if not np.all(np.isfinite(steps)):
-        return None, None, None
-    ratio = np.mean(np.abs(steps), axis=0) / limit[judged]
-    j = int(np.argmax(ratio))
-    d = steps[:, j]
-    # Cauchy–Schwarz bounds it to [−1, 1]; exactly 1 for a flip at every sample.
-    power = math.sqrt(float(np.dot(d[1:], d[1:])) * float(np.dot(d[:-1], d[:-1])))
-    alternation = -float(np.dot(d[1:], d[:-1])) / power if power > 0 else None
-    sweeps = float(np.sum(np.abs(d))) / (2.0 * float(limit[judged][j]))
-    return float(ratio[j]), sweeps, alternation
-
-
-def _settling(t: np.ndarray, theta: np.ndarray, period: float | None) -> float | None:
-    """See ``theta_settling_s`` in the module docstring."""
-    if period is None or not period > 0 or len(t) < 3:
-        return None
-    dt = float(t[1] - t[0])
-    lag = int(round(period / dt))
-    values = theta.reshape(len(t), -1)
-    if lag <= 0 or lag >= len(t) or not np.all(np.isfinite(values)):
-        return None
-    later = values[lag:]
-    change = np.linalg.norm(later - values[:-lag], axis=1)
-    size = np.linalg.norm(later, axis=1)
-    relative = np.where(size > 1e-12, change / np.maximum(size, 1e-300), 0.0)
-    above = np.flatnonzero(relative >= SETTLING_BAND)
-    if not len(above):
-        return float(t[0])
-    if above[-1] == len(relative) - 1:
-        return None  # still changing at the end
-    return float(t[above[-1] + 1])
 
 
 def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: np.ndarray,
@@ -238,6 +177,8 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
                         joint_limit_excess: np.ndarray | None = None,
                         torque_limit: np.ndarray | None = None) -> dict:
     """The metrics from the logged arrays (see the module docstring).
+
+    The arrays are one chunk of :class:`~elregion.simulation.accumulate.MetricsAccumulator`.
 
     Args:
         t: Times [s], shape (k,).
@@ -258,66 +199,13 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
             stop acted [rad or m], shape (k, n), or None (the metric is then null).
     """
     k = len(t)
-    dt = float(t[1] - t[0]) if k > 1 else 0.0
-    err = np.linalg.norm((p - p_d) @ position_axes.T, axis=1)
-    start = window_start(t)
-    window = t >= start - 1e-9
-    inside = np.any(rho < 1.0, axis=1) if rho.shape[1] else np.zeros(k, dtype=bool)
-    out_idx = np.flatnonzero(~inside)
-    in_idx = np.flatnonzero(inside)
-    entries = int(np.sum(inside[1:] & ~inside[:-1])) if k > 1 else 0
-    if not len(in_idx):
-        last_exit: float | None = 0.0
-    elif in_idx[-1] == k - 1:
-        last_exit = None  # inside at the end
-    else:
-        last_exit = float(t[in_idx[-1] + 1])
-    # Rectangle rule over the held samples: each torque acts for one period.
-    held = slice(0, max(k - 1, 1))
-    rot_rmse = rot_max = None
-    if orientation_error is not None and len(orientation_error) == k:
-        rot_rmse = _finite(np.sqrt(np.mean(orientation_error[window] ** 2)))
-        rot_max = _finite(np.max(orientation_error[window]))
-    ratio = saturated = None
-    if torque_limit is not None and np.all(np.isfinite(torque_limit)) and k:
-        share = np.abs(tau_cmd) / np.asarray(torque_limit, dtype=float)
-        ratio = _finite(float(np.nanmax(share)))
-        at_limit = np.any(share[window] >= 1.0 - 1e-9, axis=1)
-        saturated = float(np.mean(at_limit)) if at_limit.size else None
-    rate = None
-    w_idx = np.flatnonzero(window)
-    if dt > 0 and len(w_idx) > 1:
-        rate = _finite(float(np.mean(np.abs(np.diff(tau[w_idx], axis=0)))) / dt)
-    step_ratio, sweeps, alternation = _steps(tau[w_idx], torque_limit)
-    beyond_gravity = np.sum((tau[held] - gravity[held]) ** 2, axis=1) * dt
-    in_window = window[held]
-    return {
-        "task_rmse_m": _finite(np.sqrt(np.mean(err[window] ** 2))),
-        "task_max_error_m": _finite(np.max(err[window])),
-        "rmse_window_s": start,
-        "orientation_rmse_rad": rot_rmse,
-        "orientation_max_error_rad": rot_max,
-        "max_abs_torque_nm": _finite(np.max(np.abs(tau))),
-        "max_abs_commanded_torque_nm": _finite(np.max(np.abs(tau_cmd))),
-        "max_torque_ratio": ratio,
-        "saturation_fraction": saturated,
-        "torque_rate_nm_s": rate,
-        "torque_step_ratio": _finite(step_ratio),
-        "torque_range_sweeps": _finite(sweeps),
-        "torque_alternation": _finite(alternation),
-        "effort_nm2s": _finite(np.sum(tau[held] ** 2) * dt),
-        "effort_minus_gravity_nm2s": _finite(np.sum((tau[held] - gravity[held]) ** 2) * dt),
-        "effort_minus_gravity_startup_nm2s": _finite(np.sum(beyond_gravity[~in_window])),
-        "effort_minus_gravity_window_nm2s": _finite(np.sum(beyond_gravity[in_window])),
-        "time_in_singular_region_s": float(np.sum(inside[held]) * dt),
-        "first_exit_singular_region_s": float(t[out_idx[0]]) if len(out_idx) else None,
-        "exit_singular_region_s": last_exit,
-        "region_entries": entries,
-        "theta_settling_s": None if theta is None else _settling(t, theta, period),
-        "min_singularity_measure": _finite(np.min(s)),
-        "joint_limit_violation_rad": _largest(joint_limit_excess),
-        "diverged": bool(diverged),
-    }
+    acc = MetricsAccumulator(dt=float(t[1] - t[0]) if k > 1 else 0.0, start=window_start(t),
+                             position_axes=position_axes, torque_limit=torque_limit,
+                             period=period, settling_band=SETTLING_BAND)
+    acc.add(t=t, p=p, p_d=p_d, tau=tau, tau_cmd=tau_cmd, gravity=gravity, s=s, rho=rho,
+            orientation_error=orientation_error, theta=theta,
+            joint_limit_excess=joint_limit_excess)
+    return acc.finish(diverged)
 
 
 def compute_metrics(result) -> dict:

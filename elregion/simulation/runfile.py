@@ -1,12 +1,13 @@
 """A run on disk: the NPZ file of ``elregion simulate --out``.
 
 The file holds one array per time series of :class:`~elregion.simulation.loop.SimulationResult`
-(rows =
-samples, SI units: ``t``, ``q``, ``dq``, ``q_d``, ``x``, ``x_d``, ``tau``, …), one array
-``channel:NAME`` per logged controller channel, and ``meta``: JSON text with the names, flags,
-the scenario and each channel's shape, unit and doc. It is written atomically and read back by
-:func:`load_result`, which checks that the arrays fit together (same number of samples, one
-column per joint) before anything is drawn from them. No pickles: ``allow_pickle=False``.
+(rows = the samples the run kept, SI units: ``t``, ``q``, ``dq``, ``q_d``, ``x``, ``x_d``,
+``tau``, …), one array ``channel:NAME`` per logged controller channel, and ``meta``: JSON text
+with the names, flags, the scenario, each channel's shape, unit and doc, and for a run that kept
+one sample in ``log_every`` > 1 the metrics of every sample (``full_rate_metrics``). It is
+written atomically and read back by :func:`load_result`, which checks that the arrays fit
+together (same number of samples, one column per joint) before anything is drawn from them.
+No pickles: ``allow_pickle=False``.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ if TYPE_CHECKING:
 
 __all__ = ["FORMAT", "load_result", "save_result"]
 
-FORMAT = 3  # 2: controller channels as `channel:NAME`, region radii and bands; 3: joint limits
+FORMAT = 4  # 2: controller channels as `channel:NAME`, region radii and bands; 3: joint limits;
+# 4: log_every, and the metrics of every sample of a run that kept only some
 _SERIES = ("t", "q", "dq", "q_d", "dq_d", "x", "x_d", "p", "p_d", "tau", "tau_cmd", "gravity",
            "s", "rho")
 _STATIC = ("torque_limit", "position_axes", "region_radii", "region_bands", "push_bands",
@@ -47,7 +49,9 @@ def save_result(result: SimulationResult, path: str | os.PathLike[str]) -> None:
         "task_axes": list(result.task_axes), "region_kinds": list(result.region_kinds),
         "region_names": list(result.region_names), "diverged": result.diverged,
         "diverged_at": result.diverged_at, "wall_time": result.wall_time,
-        "period": result.period, "engine": result.engine,
+        "period": result.period, "engine": result.engine, "log_every": result.log_every,
+        "full_rate_metrics": None if result.full_rate_metrics is None else
+        dict(result.full_rate_metrics),
         "channels": {name: {"shape": list(c.shape), "unit": c.unit, "doc": c.doc,
                             "labels": list(c.labels)}
                      for name, c in result.channel_info.items()},
@@ -100,12 +104,28 @@ def load_result(path: str | os.PathLike[str]) -> SimulationResult:
             period=None if meta.get("period") is None else float(meta["period"]),
             orientation_error=arrays.get("orientation_error"),
             joint_limit_excess=arrays.get("joint_limit_excess"),
-            engine=str(meta.get("engine", "pinocchio")), **fields,
+            engine=str(meta.get("engine", "pinocchio")),
+            log_every=int(meta.get("log_every", 1)),
+            full_rate_metrics=_full_rate_metrics(meta), **fields,
         )
         _check_consistent(result)
     except (KeyError, TypeError, ValueError) as e:
         raise ConfigError(f"{path} is not a consistent elregion run: {_short(e)}") from None
     return result
+
+
+def _full_rate_metrics(meta: dict) -> dict | None:
+    """The metrics of every sample a thinned run saved (None: the arrays hold every sample)."""
+    if int(meta.get("log_every", 1)) < 1:
+        raise ValueError(f"log_every is {meta['log_every']}; expected >= 1")
+    metrics = meta.get("full_rate_metrics")
+    if metrics is None:
+        if int(meta.get("log_every", 1)) > 1:
+            raise ValueError("a run that kept one sample in several has no full_rate_metrics")
+        return None
+    if not isinstance(metrics, dict):
+        raise ValueError("its full_rate_metrics is not a JSON object")
+    return metrics
 
 
 def _channels(meta: dict, arrays: dict[str, np.ndarray], channel_cls: Any

@@ -10,6 +10,7 @@
 #include <nanobind/stl/unique_ptr.h>
 
 #include <chrono>
+#include <mutex>
 #include <utility>
 
 namespace nb = nanobind;
@@ -500,10 +501,57 @@ void bind_stepper(nb::module_& m) {
 
 }
 
+// One run of the closed loop (LoopRun) on fresh copies of its parts: a run shares nothing that
+// changes with another run, in any thread. A Ctrl-C reaches Python's handler only with the GIL:
+// the loop takes it now and then to look, and to show the progress; an exception either raises
+// is raised once the chunk stopped.
+struct Loop {
+  Loop(const Law& controller, const PlantEngine& engine, const Arm& arm, const LoopSpec& spec,
+       nb::object progress)
+      : ctrl_(controller.fresh()), plant_(engine.fresh()), arm_(arm),
+        run_(spec, *ctrl_, *plant_, arm_), progress_(std::move(progress)), steps_(spec.steps) {}
+
+  nb::dict run(LoopSpec spec) {
+    std::unique_lock<std::mutex> busy(busy_, std::try_to_lock);
+    require(busy.owns_lock(), "this Loop is running in another thread (one run, one thread)");
+    spec.interrupted = [this](int k) {
+      nb::gil_scoped_acquire acquire;
+      if (PyErr_CheckSignals() != 0) return true;
+      if (!progress_.is_none()) {
+        try {
+          progress_(k, steps_);
+        } catch (nb::python_error& e) {
+          e.restore();
+          return true;
+        }
+      }
+      return false;
+    };
+    LoopLog log;
+    try {
+      nb::gil_scoped_release release;
+      log = run_.run(spec);
+    } catch (const PythonRaised&) {
+      throw nb::python_error();
+    }
+    if (log.interrupted) throw nb::python_error();  // what the check raised
+    return log_dict(std::move(log));
+  }
+
+  std::unique_ptr<Law> ctrl_;
+  std::unique_ptr<PlantEngine> plant_;
+  Arm arm_;
+  LoopRun run_;
+  nb::object progress_;
+  int steps_;
+  std::mutex busy_;
+};
+
 void bind_loop(nb::module_& m) {
   nb::class_<LoopSpec>(m, "LoopSpec", "what the closed loop needs besides its three parts")
       .def(nb::init<>())
       .def_rw("steps", &LoopSpec::steps)
+      .def_rw("first", &LoopSpec::first)
       .def_rw("delay", &LoopSpec::delay)
       .def_rw("q0", &LoopSpec::q0)
       .def_rw("dq0", &LoopSpec::dq0)
@@ -524,41 +572,26 @@ void bind_loop(nb::module_& m) {
       .def_rw("divergence_speed", &LoopSpec::divergence_speed)
       .def_rw("check_every", &LoopSpec::check_every);
 
+  nb::class_<Loop>(m, "Loop", "one run of the closed loop in chunks (LoopRun): each run(spec) "
+                   "goes on from where the previous one ended, the GIL released")
+      .def(nb::init<const Law&, const PlantEngine&, const Arm&, const LoopSpec&, nb::object>(),
+           "controller"_a, "engine"_a, "arm"_a, "spec"_a, "progress"_a = nb::none())
+      .def("run", &Loop::run, "spec"_a,
+           "the samples spec.first ... spec.first + rows - 1 (rows of spec.q_d); the logs")
+      .def_prop_ro("next", [](const Loop& l) { return l.run_.next(); }, "the next sample")
+      .def_prop_ro("finished", [](const Loop& l) { return l.run_.finished(); },
+                   "whether the run has ended (its last sample, a divergence or a stop)");
+
   m.def("run",
         [](const Law& controller, const PlantEngine& engine, const Arm& arm,
-           LoopSpec spec, nb::object progress) {
-          // Fresh copies: a run shares nothing that changes with another run, in any thread.
-          std::unique_ptr<Law> ctrl = controller.fresh();
-          std::unique_ptr<PlantEngine> plant = engine.fresh();
-          Arm log_arm(arm);
-          const int steps = spec.steps;
-          // A Ctrl-C reaches Python's handler only with the GIL: take it now and then to look,
-          // and show the progress. An exception either raises is raised once the loop stopped.
-          spec.interrupted = [&progress, steps](int k) {
-            nb::gil_scoped_acquire acquire;
-            if (PyErr_CheckSignals() != 0) return true;
-            if (!progress.is_none()) {
-              try {
-                progress(k, steps);
-              } catch (nb::python_error& e) {
-                e.restore();
-                return true;
-              }
-            }
-            return false;
-          };
-          LoopLog log;
-          try {
-            nb::gil_scoped_release release;
-            log = run_loop(spec, *ctrl, *plant, log_arm);
-          } catch (const PythonRaised&) {
-            throw nb::python_error();
-          }
-          if (log.interrupted) throw nb::python_error();  // what the check raised
-          return log_dict(std::move(log));
+           const LoopSpec& spec, nb::object progress) {
+          require(spec.first == 0 && spec.q_d.rows() == spec.steps + 1,
+                  "the loop's arrays need steps + 1 rows (the whole run)");
+          Loop loop(controller, engine, arm, spec, std::move(progress));
+          return loop.run(spec);
         },
         "controller"_a, "engine"_a, "arm"_a, "spec"_a, "progress"_a = nb::none(),
-        "the closed loop of elregion.sim.simulate, the GIL released; returns the logs");
+        "the closed loop of elregion.sim.simulate in one call, the GIL released; the logs");
 
 }
 

@@ -12,7 +12,7 @@ if TYPE_CHECKING:
 
     from elregion.simulation.loop import SimulationResult
 
-from elregion.simulation.metrics import metrics_from_arrays, window_start
+from elregion.simulation.metrics import window_start
 from elregion.viz.plots.names import channel_name
 from elregion.viz.plots.view import (
     _DRAWN_CHANNELS,
@@ -283,11 +283,7 @@ def _task_error(fig: Figure, view: View) -> None:
                f"{', '.join(view.axis_names) or '—'})")
     ax = fig.add_subplot()
     err_mm = 1e3 * np.linalg.norm((r.p - r.p_d) @ np.asarray(r.position_axes).T, axis=1)
-    metrics = metrics_from_arrays(
-        t=r.t, p=r.p, p_d=r.p_d, tau=r.tau, tau_cmd=r.tau_cmd, gravity=r.gravity, s=r.s,
-        rho=r.rho, position_axes=r.position_axes, diverged=r.diverged)
-    rmse = metrics["task_rmse_m"]
-    # The window of metrics_from_arrays: t >= 5 s, or the whole run when it is shorter.
+    rmse = r.metrics()["task_rmse_m"]  # of every sample, if the logs kept only some
     # The window of the metrics: t ≥ 5 s, or the second half of a run shorter than 10 s.
     w0 = window_start(view.t)
     w_name = f"t ≥ {w0:.3g} s"
