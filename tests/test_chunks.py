@@ -190,7 +190,7 @@ def test_the_loop_refuses_a_chunk_out_of_order(build) -> None:
 
 @pytest.mark.slow
 def test_a_run_at_the_sample_limit_stays_under_1_gb(tmp_path) -> None:
-    """10⁷ − 1 samples of the exoskeleton, saved: measured 451 MB of peak RSS, 75 s."""
+    """10⁷ − 1 samples of the exoskeleton, saved: measured 380 MB of peak RSS, 70 s."""
     out = tmp_path / "long.npz"
     code = subprocess.run([sys.executable, "-m", "elregion", "simulate", "--duration", "9999",
                            "--quiet", "--out", str(out)], capture_output=True, text=True,
