@@ -172,6 +172,14 @@ def test_the_zoo_is_a_sweep_of_robot_by_controller() -> None:
     assert d.fingerprint() != zoo_definition(["exo2dof", "ur5"], ["afrbc"], 3.0).fingerprint()
 
 
+def test_a_zoo_with_scenario_keys_set_is_another_zoo() -> None:
+    plain = zoo_definition(["exo2dof"], ["afrbc"], 3.0)
+    kp = zoo_definition(["exo2dof"], ["afrbc"], 3.0, {"task_space.tune_kp": False})
+    assert plain.scenario.task_space.tune_kp and not kp.scenario.task_space.tune_kp
+    assert kp.scenario.duration == 3.0 and kp.scenario.mass_error == pytest.approx(0.2)
+    assert kp.fingerprint() != plain.fingerprint()  # a CSV of the one does not resume the other
+
+
 # ----------------------------------------------------------------------------- bad input
 def test_bad_names_are_refused_before_anything_runs() -> None:
     with pytest.raises(UnknownRobot):
@@ -187,6 +195,8 @@ def test_bad_names_are_refused_before_anything_runs() -> None:
     ["zoo", "--controllers", "nosuch"],
     ["zoo", "--out", "-"],
     ["zoo", "--workers", "0"],
+    ["zoo", "--set", "nosuch=1"],
+    ["zoo", "--set", "task_space.k_p=-1"],
 ])
 def test_cli_bad_input_is_one_line_and_exit_2(argv, capsys) -> None:
     with pytest.raises(SystemExit) as e:

@@ -14,7 +14,7 @@ import os
 import signal
 import sys
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -109,13 +109,15 @@ def _names(text: str | Sequence[str] | None, option: str) -> list[str]:
 
 
 def zoo_definition(robots: Sequence[str], controllers: Sequence[str],
-                   duration_s: float | None = None) -> Any:
+                   duration_s: float | None = None,
+                   settings: Mapping[str, Any] | None = None) -> Any:
     """The sweep of a zoo: the generic scenario over robot × controller, one sample each.
 
     Args:
         robots: Loadable robot names.
         controllers: Registered controller names.
         duration_s: Run length [s] (None: the generic scenario's 20 s).
+        settings: Scenario keys set on the generic scenario (``--set``), dotted key → value.
     """
     from elregion.scenario.config import apply_overrides, load_scenario
     from elregion.sweep.definition import SweepDefinition
@@ -124,6 +126,8 @@ def zoo_definition(robots: Sequence[str], controllers: Sequence[str],
     scenario, preset = load_scenario("generic")
     if duration_s is not None:
         scenario = apply_overrides(scenario, {"duration": float(duration_s)})
+    if settings:
+        scenario = apply_overrides(scenario, dict(settings))
     grid = (GridParam("robot", "robot", tuple(robots)),
             GridParam("controller", "controller", tuple(controllers)))
     return SweepDefinition(scenario, preset, grid)
@@ -133,7 +137,8 @@ def run_zoo(robots: str | Sequence[str] | None = None,
             controllers: str | Sequence[str] = DEFAULT_CONTROLLERS, *,
             duration_s: float | None = None, out: str | os.PathLike[str] | None = None,
             workers: int | None = None, scheduler: str | None = None,
-            progress: Callable[[Any], None] | None = None) -> ZooOutcome:
+            progress: Callable[[Any], None] | None = None,
+            settings: Mapping[str, Any] | None = None) -> ZooOutcome:
     """Run the zoo.
 
     Args:
@@ -146,6 +151,7 @@ def run_zoo(robots: str | Sequence[str] | None = None,
             the tasks).
         scheduler: Address of an existing Dask scheduler instead.
         progress: Called with the sweep's :class:`~elregion.sweep.engine.SweepProgress`.
+        settings: Scenario keys set on the generic scenario (``--set``): dotted key → value.
 
     Raises:
         UnknownRobot: A robot name elregion does not know.
@@ -174,7 +180,7 @@ def run_zoo(robots: str | Sequence[str] | None = None,
     if duration_s is not None and not (float(duration_s) > 0):
         raise InvalidParameter("--duration", duration_s, "a run length > 0 [s]")
     listing = list_robots(names)
-    definition = zoo_definition(listing.names, ctrls, duration_s)
+    definition = zoo_definition(listing.names, ctrls, duration_s, settings)
     if not listing.loadable:
         return ZooOutcome(make_report(listing, ctrls, [], {}, definition.scenario.duration),
                           None, None)
@@ -212,7 +218,8 @@ def run_case_zoo(families: str | Sequence[str], robots: str | Sequence[str] | No
                  duration_s: float | None = None, out: str | os.PathLike[str] | None = None,
                  workers: int | None = None, scheduler: str | None = None,
                  progress: Callable[[Any], None] | None = None,
-                 stage: Callable[[str], None] | None = None) -> Any:
+                 stage: Callable[[str], None] | None = None,
+                 settings: Mapping[str, Any] | None = None) -> Any:
     """Run the singular and/or stress families (:mod:`elregion.zoo.families`).
 
     Args:
@@ -223,6 +230,8 @@ def run_case_zoo(families: str | Sequence[str], robots: str | Sequence[str] | No
         duration_s: Run length [s] (None: 10 s).
         out: The sweep CSV (resumed if it holds this zoo); None: no file.
         workers: Worker processes of the local cluster.
+        settings: Scenario keys set on the generic scenario before the cases are made from it
+            (``--set``); a case's own keys win.
         scheduler: Address of an existing Dask scheduler instead.
         progress: Called with the sweep's progress.
         stage: Called with a line before a long step that is not the sweep.
@@ -251,7 +260,7 @@ def run_case_zoo(families: str | Sequence[str], robots: str | Sequence[str] | No
         raise InvalidParameter("--duration", duration_s, "a run length > 0 [s]")
     return run_families(names_f, list(dict.fromkeys(names)), ctrls, duration_s=duration_s,
                         out=out, workers=workers, scheduler=scheduler, progress=progress,
-                        stage=stage)
+                        stage=stage, scenario_keys=settings)
 
 
 # ----------------------------------------------------------------------------- the command
@@ -286,6 +295,10 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="ZOO.csv",
                    help="the rows as a sweep CSV with its sidecar ZOO.csv.json (an existing "
                         "CSV of the same zoo is resumed)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="set a scenario key on the generic scenario every case is made from "
+                        "(task_space.tune_kp=false, plant.noise_q=0); a case's own keys (its "
+                        "q0, trajectory, perturbation) win; repeatable")
     p.add_argument("--json", metavar="FILE|-", help="write the table as JSON ('-': stdout)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     p.set_defaults(func=cmd_zoo)
@@ -304,10 +317,12 @@ def cmd_zoo(args: argparse.Namespace) -> int:
     """
     from elregion.io import OutputSet, check_distinct_outputs, check_output_path, write_json
     from elregion.progress import Progress
+    from elregion.scenario.overrides import parse_setting
     from elregion.sweep import cluster, engine
     from elregion.sweep.csvio import sidecar_path
     from elregion.zoo.families import parse_families
 
+    settings = dict(parse_setting(text) for text in args.set)  # refused before any cluster
     if args.out is not None and str(args.out) == "-":
         raise InvalidOutputPath("--out: the zoo needs a file (it is rewritten and resumed)")
     side = sidecar_path(args.out) if args.out else None
@@ -334,13 +349,14 @@ def cmd_zoo(args: argparse.Namespace) -> int:
         if families == ("tracking",):
             result = run_zoo(args.robots, args.controllers, duration_s=args.duration,
                              out=args.out, workers=args.workers, scheduler=args.scheduler,
-                             progress=progress)
+                             progress=progress, settings=settings)
         else:
             result = run_case_zoo(families, args.robots, args.controllers,
                                   duration_s=args.duration, out=args.out,
                                   workers=args.workers, scheduler=args.scheduler,
                                   progress=progress, stage=None if args.quiet else
-                                  lambda line: print(f"zoo: {line}", file=sys.stderr))
+                                  lambda line: print(f"zoo: {line}", file=sys.stderr),
+                                  settings=settings)
     except engine.SweepInterrupted as e:
         if bar is not None:
             bar.close()
@@ -355,6 +371,8 @@ def cmd_zoo(args: argparse.Namespace) -> int:
         if bar is not None:
             bar.close()
     data = result.report.to_json()
+    if settings:
+        data["settings"] = settings
     with OutputSet() as outputs:
         if args.json and args.json != "-":
             write_json(outputs.file(args.json, "--json"), data)

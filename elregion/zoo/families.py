@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import os
 import uuid
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -215,7 +215,8 @@ def run_families(families: str | Sequence[str], robots: Sequence[str],
                  controllers: Sequence[str], *, duration_s: float | None = None,
                  out: str | os.PathLike[str] | None = None, workers: int | None = None,
                  scheduler: str | None = None, progress: Callable[[Any], None] | None = None,
-                 stage: Callable[[str], None] | None = None) -> FamilyOutcome:
+                 stage: Callable[[str], None] | None = None,
+                 scenario_keys: Mapping[str, Any] | None = None) -> FamilyOutcome:
     """Run the case families ``families`` on ``robots`` with ``controllers``.
 
     Args:
@@ -228,6 +229,8 @@ def run_families(families: str | Sequence[str], robots: Sequence[str],
         scheduler: Address of an existing Dask scheduler instead.
         progress: Called with the sweep's :class:`~elregion.sweep.engine.SweepProgress`.
         stage: Called with a line saying what is being done before the runs start.
+        scenario_keys: Scenario keys set on the generic scenario before the cases are made
+            from it (``--set``); a case's own keys win. region_nominal's tuning sees them too.
 
     Raises:
         InvalidParameter: A family that is not a case family.
@@ -248,6 +251,8 @@ def run_families(families: str | Sequence[str], robots: Sequence[str],
     duration = DEFAULT_DURATION_S if duration_s is None else float(duration_s)
     base, _ = load_scenario("generic")
     base = apply_overrides(base, {"duration": duration})
+    if scenario_keys:
+        base = apply_overrides(base, dict(scenario_keys))
     listing = list_robots(list(robots))
     ctrls = list(controllers)
     handles: dict[str, Any] = {}
