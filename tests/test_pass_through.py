@@ -1,4 +1,5 @@
-"""Regions the reference passes through: the push of an interior set yields while q_d is in it."""
+"""Regions the reference passes through: the push of a set that does not bound the workspace from
+outside (an interior set, or an inner boundary) yields while q_d is in it."""
 
 from __future__ import annotations
 
@@ -29,11 +30,22 @@ def ur5_regions(ur5, report_of):
     return ur5, wrist, elbow
 
 
-def test_only_sets_that_bound_no_workspace_are_passable(ur5_regions) -> None:
+def test_every_set_but_the_outer_boundary_is_passable(ur5_regions, ur5, report_of) -> None:
     ur5, wrist, elbow = ur5_regions
-    pushes = RegionPushes([wrist, elbow], RegionParams(), ur5.n)
-    assert pushes.passable == [True, False]  # wrist_2 = 0 is interior; elbow = 0 the boundary
+    regions = make_regions(ur5, report_of(ur5), b_external=0.26, b_internal=0.26)
+    folded = next(r for r in regions if isinstance(r, JointRegion)
+                  and ur5.joint_names[r.joint] == "elbow_joint" and abs(r.value) > 3.0)
+    assert [s.boundary for s in folded.sets] == ["inner"]
+    # wrist_2 = 0 bounds no workspace, the folded elbow bounds it from inside, the stretched
+    # elbow (elbow = 0) from outside: only there does the reference ask for what no arm has.
+    pushes = RegionPushes([wrist, folded, elbow], RegionParams(), ur5.n)
+    assert pushes.passable == [True, True, False]
+    interior = RegionPushes([wrist, folded, elbow], RegionParams(pass_through="interior"), ur5.n)
+    assert interior.passable == [True, False, False]
     assert RegionPushes([wrist], RegionParams(pass_through="none"), ur5.n).passable == [False]
+    # The core reads the same from the regions' specs.
+    assert [(r.spec()["interior"], r.spec()["inside"]) for r in (wrist, folded, elbow)] == \
+        [(True, True), (False, True), (False, False)]
 
 
 def test_the_push_yields_while_the_reference_is_inside_and_returns_after(ur5_regions) -> None:
@@ -59,3 +71,25 @@ def test_the_push_yields_while_the_reference_is_inside_and_returns_after(ur5_reg
     blocked = RegionPushes([elbow], RegionParams(tuning="off"), ur5.n)
     args = (q_elbow, np.zeros(ur5.n), 0.0, np.full(1, np.nan), np.zeros((1, ur5.n)))
     np.testing.assert_array_equal(blocked(*args, q_d=q_elbow).push, blocked(*args).push)
+
+
+def test_the_ur5_follows_its_reference_into_the_folded_elbow(build) -> None:
+    """The singular family's UR5 case `approach · elbow_joint = π` (a folded elbow, the inner
+    workspace boundary), cut to 4 s: q_d reaches the set at 2.5 s. Held out of the region, as
+    under `interior`, the arm missed the reference by 175 mm at the torque limit, chattering."""
+    from elregion.simulation.metrics import run_status
+    from tests.conftest import scenario
+
+    case = {"robot": "ur5", "duration": 4.0, "trajectory.kind": "sinusoid",
+            "trajectory.center": [-1.2642, -0.61, 2.8548, -0.7247, 0.3789, -0.3889],
+            "trajectory.amplitude": [0.0, 0.0, 0.2368, 0.0, 0.0, 0.0],
+            "trajectory.frequency": 0.2, "trajectory.phase": -1.5707963267948966}
+    from elregion import simulate
+
+    through = build(scenario("generic", **{k.replace(".", "__"): v for k, v in case.items()}))
+    m = simulate(through).metrics()
+    assert run_status(m).status == "ok" and m["task_rmse_m"] < 0.002
+    assert m["time_in_singular_region_s"] > 1.0  # it went in, with the reference
+    held = build(scenario("generic", regions__pass_through="interior",
+                          **{k.replace(".", "__"): v for k, v in case.items()}))
+    assert simulate(held).metrics()["task_rmse_m"] > 0.02

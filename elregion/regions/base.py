@@ -122,10 +122,13 @@ class Region(ABC):
             raise InvalidParameter("region", type(self).__name__,
                                    "a JointRegion, ValueRegion, MeasureRegion or "
                                    "JointLimitRegion (the laws of the compiled core)")
-        # A region whose sets all bound no workspace may be passed through (pass_through).
+        # Which regions may be passed through (regions.pass_through): "interior" ones, whose
+        # sets all bound no workspace; "inside" ones, whose sets bound none or bound it from
+        # inside (none bounds it from outside, where the reference asks for what no arm has).
         interior = bool(self.sets) and all(s.boundary == "none" for s in self.sets)
+        inside = bool(self.sets) and all(s.boundary in ("none", "inner") for s in self.sets)
         return {"kind": self.kind, "radius": self.radius, "scale": self.scale,
-                "interior": interior, "label": self.label, **own}
+                "interior": interior, "inside": inside, "label": self.label, **own}
 
     def _shape_spec(self) -> dict | None:
         """The shape's own part of :meth:`spec` (None: a shape the core does not know)."""

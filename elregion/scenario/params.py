@@ -101,11 +101,14 @@ class RegionParams:
     pull_yields: bool = param(True, "bool", "inside a singular region the task pull loses its "
                               "part that would drive the arm further in, so the push leaves at "
                               "once (non-redundant arms; false: the paper's sum of both)")
-    pass_through: str = param("interior", "str", "regions whose push yields while the desired "
+    pass_through: str = param("inside", "str", "regions whose push yields while the desired "
                               "posture q_d is in them, so the arm follows the reference through "
                               "the set on the damped resolved rate instead of being held out: "
-                              "interior (sets that bound no workspace, such as a wrist's), "
-                              "none", choices=("interior", "none"))
+                              "inside (sets that bound no workspace, such as a wrist's, or bound "
+                              "it from inside, such as a folded elbow: every set but the outer "
+                              "boundary, where the reference asks for a reach no arm has), "
+                              "interior (the sets that bound no workspace only), none",
+                              choices=("inside", "interior", "none"))
     pass_band: float = param(0.5, "float", "pass_through: the push is off while ρ(q_d) < 1 and "
                              "whole from ρ(q_d) = 1 + pass_band, smoothly between [-]",
                              lo=0, lo_open=True)

@@ -51,7 +51,7 @@ const std::map<std::string, std::vector<std::string>>& parameter_choices() {
       {"inputs", {"q", "q_dq"}},
       {"alpha_dot", {"filtered", "reference"}},
       {"external_push", {"null_space", "full"}},
-      {"pass_through", {"interior", "none"}},
+      {"pass_through", {"inside", "interior", "none"}},
       {"tuning", {"off", "tables", "region"}},
   };
   return choices;
@@ -177,7 +177,8 @@ PushSpec make_push_spec(const AFRBCSetup& s, const AFRBCGains& g, int n) {
     r.check(n);
     PushRegion pr;
     pr.region = r;
-    pr.passable = rp.pass_through == "interior" && r.interior;
+    pr.passable = (rp.pass_through == "interior" && r.interior) ||
+                  (rp.pass_through == "inside" && r.inside);
     pr.coefficient_max = coefficient_cap(r, rp, g, n);
     if (r.kind == RegionKind::limit) {  // a joint limit: a plain barrier, no fuzzy tuning
       pr.tuner = Tuner::fixed;

@@ -249,6 +249,8 @@ RegionSpec region_spec(const json::value& d) {
   field(d, "radius", r.radius, what);
   field(d, "scale", r.scale, what);
   field(d, "interior", r.interior, what);
+  r.inside = r.interior;  // a spec written before "inside" was (its pass_through is "interior")
+  if (object(d, what).contains("inside")) field(d, "inside", r.inside, what);
   field(d, "label", r.label, what);
   if (r.shape == RegionShape::joint || r.shape == RegionShape::limit) {
     field(d, "joint", r.joint, what);

@@ -111,9 +111,11 @@ class RegionPushes:
         self._tuners = [make_tuner(r, params) for r in self.regions]
         self.coefficient_max = [math.inf] * len(self.regions) if coefficient_max is None \
             else [float(c) for c in coefficient_max]
-        # Regions the reference may pass through: around sets that bound no workspace.
-        self.passable = [params.pass_through == "interior" and bool(r.sets)
-                         and all(s.boundary == "none" for s in r.sets) for r in self.regions]
+        # Regions the reference may pass through: around sets that bound no workspace
+        # ("interior"), or none from outside ("inside").
+        passes = {"interior": ("none",), "inside": ("none", "inner")}.get(params.pass_through, ())
+        self.passable = [bool(r.sets) and all(s.boundary in passes for s in r.sets)
+                         for r in self.regions]
         self._any_passable = any(self.passable)
 
     def __len__(self) -> int:

@@ -39,6 +39,7 @@ struct RegionSpec {
   Measure measure = Measure::abs_det;
   double s_b = 1.0;  // measure: ρ = s_c / s_b
   bool interior = false;  // every set it surrounds bounds no workspace (it may be passed through)
+  bool inside = false;    // every set it surrounds bounds none, or bounds it from inside
   std::string label;
   void check(int n) const;
 };
