@@ -309,9 +309,14 @@ def test_the_paper_region_function_runs_the_same(monkeypatch) -> None:
 
 
 def test_the_internal_region_and_its_task_region_run_the_same(monkeypatch) -> None:
-    """A start folded near q2 = π: the internal region's push and the task region's gate."""
+    """A start folded near q2 = π: the internal region's push and the task region's gate.
+
+    The task region of q2 = π (an inner boundary) is the controller's only where the reference
+    may not pass through that set: ``pass_through: interior``.
+    """
     sc, _ = load_scenario("exo2dof", "default")
-    sc = apply_overrides(sc, {"duration": 0.4, "q0": [0.3, 2.95]})
+    sc = apply_overrides(sc, {"duration": 0.4, "q0": [0.3, 2.95],
+                              "regions.pass_through": "interior"})
     python, compiled = _both_paths(sc, "default", monkeypatch)
     assert np.nanmin(python.rho[:, [k == "internal" for k in python.region_kinds]]) < 1.0
     _same_run(python, compiled)

@@ -93,3 +93,15 @@ def test_the_ur5_follows_its_reference_into_the_folded_elbow(build) -> None:
     held = build(scenario("generic", regions__pass_through="interior",
                           **{k.replace(".", "__"): v for k, v in case.items()}))
     assert simulate(held).metrics()["task_rmse_m"] > 0.02
+
+
+def test_a_set_passed_through_has_no_task_region(build) -> None:
+    """The exoskeleton's q2 = π (an inner boundary) has a task-space region (18)–(19) around
+    its image only where the reference may not pass through it."""
+    from tests.conftest import scenario
+
+    inside = build(scenario(duration=0.1))
+    interior = build(scenario(duration=0.1, regions__pass_through="interior"))
+    assert inside.task_regions == [] and inside.controller.task_regions == []
+    assert [t.boundary for t in interior.task_regions] == ["inner"]
+    assert [t.label for t in interior.controller.task_regions] == ["q2 = π"]

@@ -29,12 +29,13 @@ Modules: :mod:`~elregion.regions.base` (the interface), :mod:`~elregion.regions.
 :mod:`~elregion.regions.task` (task-space regions).
 """
 
-from elregion.regions.base import REGION_KINDS, Region, RegionGeometry, RegionPush
+from elregion.regions.base import PASSES, REGION_KINDS, Region, RegionGeometry, RegionPush
 from elregion.regions.limits import JointLimitRegion, joint_limit_regions, limit_bands
 from elregion.regions.singular import JointRegion, MeasureRegion, ValueRegion, make_regions
 from elregion.regions.task import TaskSpaceRegion, task_regions_of
 
 __all__ = [
+    "PASSES",
     "REGION_KINDS",
     "JointLimitRegion",
     "JointRegion",

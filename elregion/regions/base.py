@@ -16,9 +16,14 @@ if TYPE_CHECKING:
     from elregion.robot import Robot
     from elregion.singular.measure import SingularSet
 
-__all__ = ["REGION_KINDS", "Region", "RegionGeometry", "RegionPush"]
+__all__ = ["PASSES", "REGION_KINDS", "Region", "RegionGeometry", "RegionPush"]
 
 REGION_KINDS = ("external", "internal", "limit")
+
+PASSES = {"inside": ("none", "inner"), "interior": ("none",), "none": ()}
+"""``regions.pass_through`` → the boundaries (``SingularSet.boundary``) of the sets whose
+regions the reference may pass through: the push yields while q_d is inside, and an internal
+set passed through gets no task-space region."""
 
 
 def _wrap(d: float) -> float:
@@ -122,11 +127,12 @@ class Region(ABC):
             raise InvalidParameter("region", type(self).__name__,
                                    "a JointRegion, ValueRegion, MeasureRegion or "
                                    "JointLimitRegion (the laws of the compiled core)")
-        # Which regions may be passed through (regions.pass_through): "interior" ones, whose
-        # sets all bound no workspace; "inside" ones, whose sets bound none or bound it from
-        # inside (none bounds it from outside, where the reference asks for what no arm has).
-        interior = bool(self.sets) and all(s.boundary == "none" for s in self.sets)
-        inside = bool(self.sets) and all(s.boundary in ("none", "inner") for s in self.sets)
+        # Which regions may be passed through (regions.pass_through, PASSES): "interior" ones,
+        # whose sets all bound no workspace; "inside" ones, whose sets bound none or bound it
+        # from inside (none bounds it from outside, where the reference asks for a reach no arm
+        # has).
+        interior = bool(self.sets) and all(s.boundary in PASSES["interior"] for s in self.sets)
+        inside = bool(self.sets) and all(s.boundary in PASSES["inside"] for s in self.sets)
         return {"kind": self.kind, "radius": self.radius, "scale": self.scale,
                 "interior": interior, "inside": inside, "label": self.label, **own}
 

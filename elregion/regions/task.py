@@ -27,6 +27,7 @@ class TaskSpaceRegion:
         a_r: Radius of the transition region [m], a_r > a.
         Ni: Even order of the region functions.
         label: What it surrounds, for legends.
+        boundary: The set's: ``"inner"`` (it bounds the workspace from inside) or ``"none"``.
     """
 
     center: np.ndarray
@@ -34,6 +35,7 @@ class TaskSpaceRegion:
     a_r: float
     Ni: int = 2
     label: str = "internal task region"
+    boundary: str = "none"
 
     kind = "internal"
 
@@ -82,5 +84,5 @@ def task_regions_of(report: SingularityReport, *, margin: float, transition: flo
         if s.kind == "internal" and s.task_region is not None:
             a = s.task_region.radius + margin
             shapes.append(TaskSpaceRegion(center=s.task_region.center, a=a, a_r=a + transition,
-                                          Ni=Ni, label=s.describe()))
+                                          Ni=Ni, label=s.describe(), boundary=s.boundary))
     return shapes

@@ -19,6 +19,7 @@ from elregion.controllers.base import Controller
 from elregion.exceptions import InvalidParameter
 from elregion.plants import Plant, check_plant_params, make_plant
 from elregion.regions import (
+    PASSES,
     Region,
     TaskSpaceRegion,
     joint_limit_regions,
@@ -261,6 +262,10 @@ def build(scenario: Scenario, preset: str | None = None, *, robot: Robot | None 
     q_range[:, 1] = np.maximum(q_range[:, 1], q_range[:, 0] + 1e-3)
     section = spec.param_section
     params = scenario.section(section) if section is not None else None
+    # The task-space region of an internal set would push the tool away from the set's image
+    # where the reference may pass through it (regions.pass_through): the controller has none.
+    passes = PASSES[rp.pass_through]
+    task_regions = [t for t in task_regions if t.boundary not in passes]
     context = ControllerContext(name=spec.name, params=params, scenario=scenario, model=model,
                                 regions=tuple(control_regions),
                                 task_regions=tuple(task_regions), q_range=q_range,
