@@ -383,7 +383,8 @@ def _loop_chunks(f: Fuzz, e: dict, law: Any, engine: Any, arm: Any) -> None:
     f.call("Loop two chunks", chunks, (0, 7), (7, 14))
     for label, parts in [("gap", ((0, 7), (9, 12))), ("again", ((0, 7), (0, 7))),
                          ("first -1", ((-1, 5),)), ("no rows", ((0, 0),)),
-                         ("past the end", ((0, 7), (7, 30))), ("after the end", ((0, 21), (21, 1)))]:
+                         ("past the end", ((0, 7), (7, 30))),
+                         ("after the end", ((0, 21), (21, 1)))]:
         f.call(f"Loop {label}", chunks, *parts)
     for name in ("steps", "delay", "torque_limit", "first"):
         for label, bad in variants(getattr(_spec(e)[0], name)):

@@ -102,6 +102,7 @@ def test_a_set_passed_through_has_no_task_region(build) -> None:
 
     inside = build(scenario(duration=0.1))
     interior = build(scenario(duration=0.1, regions__pass_through="interior"))
-    assert inside.task_regions == [] and inside.controller.task_regions == []
+    assert [t.boundary for t in inside.task_regions] == ["inner"]  # the geometry: there
+    assert inside.controller.task_regions == []  # but the controller pulls from none
     assert [t.boundary for t in interior.task_regions] == ["inner"]
     assert [t.label for t in interior.controller.task_regions] == ["q2 = π"]

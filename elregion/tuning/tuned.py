@@ -337,7 +337,7 @@ def tune(scenario: Scenario, params: RegionTunedParams | None = None, *,
         if has_task_regions is None:
             from elregion.simulation.build import build
 
-            has_task_regions = bool(build(base, cache=_discovery()).task_regions)
+            has_task_regions = bool(build(base, cache=_discovery()).controller.task_regions)
         grid = _grid(params, has_task_regions, scenario.task_space.k_x)
         key = _key(base, grid)
         cached = _CACHE.get(key) if use_cache else None
