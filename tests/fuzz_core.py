@@ -349,8 +349,8 @@ def _spec(e: dict, steps: int = 20) -> Any:
     return spec, plant
 
 
-_SPEC_FIELDS = ("steps", "first", "delay", "q0", "dq0", "torque_limit", "noise_q", "noise_dq", "q_d",
-                "dq_d", "ddq_d", "p_d", "R_d", "x_d", "dx_d", "ddx_d", "measure",
+_SPEC_FIELDS = ("steps", "first", "delay", "q0", "dq0", "torque_limit", "noise_q", "noise_dq",
+                "q_d", "dq_d", "ddq_d", "p_d", "R_d", "x_d", "dx_d", "ddx_d", "measure",
                 "divergence_speed")
 _PLANT_FIELDS = ("dt", "substeps", "lower", "upper", "joint_limits", "tau_ext", "has_window",
                  "window_start", "window_end", "runaway")

@@ -337,7 +337,9 @@ def tune(scenario: Scenario, params: RegionTunedParams | None = None, *,
         if has_task_regions is None:
             from elregion.simulation.build import build
 
-            has_task_regions = bool(build(base, cache=_discovery()).controller.task_regions)
+            # The task regions the law pulls from (none of a set it passes through): k_x's.
+            law = build(base, cache=_discovery()).controller
+            has_task_regions = bool(getattr(law, "task_regions", ()))
         grid = _grid(params, has_task_regions, scenario.task_space.k_x)
         key = _key(base, grid)
         cached = _CACHE.get(key) if use_cache else None
