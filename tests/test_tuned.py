@@ -22,8 +22,10 @@ from elregion.tuning import tuned
 from elregion.tuning.tuned import Setting, SettingResult, TunedRegion, _decide, tune
 from tests.test_cli import run
 
+# The tuning's line search over k_x needs a task region to pull from: the exoskeleton's q2 = π
+# keeps its own only where the arm may not pass through that inner boundary.
 GRID = {"region_tuned.beta": "1:10", "region_tuned.k_p": "3:10", "region_tuned.k_x": "1:10",
-        "region_tuned.search": "grid"}
+        "region_tuned.search": "grid", "regions.pass_through": "interior"}
 
 
 def scenario(**overrides):
