@@ -186,6 +186,10 @@ def test_the_loop_refuses_a_chunk_out_of_order(build) -> None:
         spec.first = 0
         spec.q_d = np.zeros((12, 2))
         run.run(spec)
+    with pytest.raises(ValueError, match="check_every"):  # each chunk's constants checked
+        spec.q_d = np.zeros((3, 2))
+        spec.check_every = 0
+        run.run(spec)
 
 
 @pytest.mark.slow

@@ -206,8 +206,10 @@ def check_reference(robot: Robot, trajectory: Trajectory, report: SingularityRep
         residual = trajectory.residual(t)
         if residual is not None:
             residual = np.asarray(residual, dtype=float)
-            if residual.size:
-                tally.max_residual = max(tally.max_residual or 0.0, float(np.max(residual)))
+            if residual.size:  # numpy's max: NaN if any is
+                chunk = float(np.max(residual))
+                tally.max_residual = chunk if tally.max_residual is None else \
+                    float(np.max([tally.max_residual, chunk]))
             elif tally.max_residual is None:
                 tally.max_residual = 0.0
             tally.add("unreachable", ~(residual <= tolerance), t)

@@ -76,13 +76,25 @@ LoopLog run_loop(const LoopSpec& s, Law& controller, PlantEngine& plant, Arm& lo
 }
 
 LoopLog LoopRun::run(const LoopSpec& s) {
+  // A chunk refused here leaves the run as it was; one that fails part way ends it.
   const Eigen::Index n = q_.size(), m = arm_.m();
   require(!finished_, "the run has ended");
+  check_constants(s, n);  // each chunk's own (check_every, the plant, the measure are read here)
   require(s.first == next_, "the chunk must start at sample " + std::to_string(next_) +
                                 " (it starts at " + std::to_string(s.first) + ")");
-  require(s.steps == steps_ && s.delay == delay_ && s.torque_limit.size() == n,
-          "a chunk needs the run's steps, delay and torque limits");
+  require(s.steps == steps_ && s.delay == delay_,
+          "a chunk needs the run's steps and delay");
   check_chunk(s, n, m);
+  try {
+    return run_chunk(s);
+  } catch (...) {
+    finished_ = true;  // the state stopped part way through the chunk: no run goes on from it
+    throw;
+  }
+}
+
+LoopLog LoopRun::run_chunk(const LoopSpec& s) {
+  const Eigen::Index n = q_.size(), m = arm_.m();
   const int rows = static_cast<int>(s.q_d.rows()), first = s.first;
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const int columns = channel_columns(controller_.channels());

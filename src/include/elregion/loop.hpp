@@ -55,9 +55,11 @@ class LoopRun {
   // constants those of the constructor's spec.
   LoopLog run(const LoopSpec& chunk);
   int next() const { return next_; }   // the next sample to run
-  bool finished() const { return finished_; }  // the last sample ran, or the run stopped
+  // The last sample ran, or the run stopped (a divergence, an interruption, an exception).
+  bool finished() const { return finished_; }
 
  private:
+  LoopLog run_chunk(const LoopSpec& chunk);
   Law& controller_;
   PlantEngine& plant_;
   Arm& arm_;
