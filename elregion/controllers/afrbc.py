@@ -40,7 +40,7 @@ import numpy as np
 from elregion.controllers.base import Channel, Controller, Output, reference_tuple
 from elregion.core import arm_model, load_core, params_dict
 from elregion.fuzzy import RegionTuner, kp_system, kx_system, table_i_system, table_ii_system
-from elregion.regions import Region, TaskSpaceRegion
+from elregion.regions import PASSES, Region, TaskSpaceRegion
 from elregion.robot import Robot
 from elregion.scenario.params import AFRBCParams, RegionParams, TaskSpaceParams
 from elregion.trajectories import Reference
@@ -134,7 +134,11 @@ class AFRBC(Controller):
         self.name = name
         self.rp, self.tp, self.p = region_params, task_params, params
         self.regions: list[Region] = list(regions)
-        self.task_regions: list[TaskSpaceRegion] = list(task_regions)
+        # A set the reference may pass through (regions.pass_through) has no task-space region
+        # here: it would push the tool away from where the reference goes.
+        passes = PASSES[region_params.pass_through]
+        self.task_regions: list[TaskSpaceRegion] = [
+            t for t in task_regions if t.boundary is None or t.boundary not in passes]
         self.q_range = None if q_range is None else np.asarray(q_range, dtype=float)
         self._setup = afrbc_setup(model, self.regions, self.task_regions, region_params,
                                   task_params, params, self.torque_limit, q_range)

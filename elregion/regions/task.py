@@ -27,7 +27,8 @@ class TaskSpaceRegion:
         a_r: Radius of the transition region [m], a_r > a.
         Ni: Even order of the region functions.
         label: What it surrounds, for legends.
-        boundary: The set's: ``"inner"`` (it bounds the workspace from inside) or ``"none"``.
+        boundary: The set's: ``"inner"`` (it bounds the workspace from inside), ``"none"``, or
+            None (not known: the region is never dropped for a set passed through).
     """
 
     center: np.ndarray
@@ -35,7 +36,7 @@ class TaskSpaceRegion:
     a_r: float
     Ni: int = 2
     label: str = "internal task region"
-    boundary: str = "none"
+    boundary: str | None = None
 
     kind = "internal"
 

@@ -19,7 +19,6 @@ from elregion.controllers.base import Controller
 from elregion.exceptions import InvalidParameter
 from elregion.plants import Plant, check_plant_params, make_plant
 from elregion.regions import (
-    PASSES,
     Region,
     TaskSpaceRegion,
     joint_limit_regions,
@@ -65,8 +64,8 @@ class Setup:
         regions: The singular regions (radius b): metrics, plots and the HTML use them.
         control_regions: The regions the controller pushes from: radius (1 + push_margin)·b.
         task_regions: Internal task-space regions (18)–(19) of the internal sets (the
-            reference keeps clear of them; the controller pulls from those of the sets it may
-            not pass through, regions.pass_through).
+            reference keeps clear of them; AFRBC pulls from those of the sets it may not pass
+            through, regions.pass_through).
         trajectory: The desired trajectory (:class:`elregion.Trajectory`), the one the
             controller tracks: there is one place for it. A setup made with another trajectory
             (``dataclasses.replace(setup, trajectory=t)``) or another controller gets a copy
@@ -264,13 +263,9 @@ def build(scenario: Scenario, preset: str | None = None, *, robot: Robot | None 
     q_range[:, 1] = np.maximum(q_range[:, 1], q_range[:, 0] + 1e-3)
     section = spec.param_section
     params = scenario.section(section) if section is not None else None
-    # The task-space region of an internal set would push the tool away from the set's image
-    # where the reference may pass through it (regions.pass_through): the controller has none.
-    passes = PASSES[rp.pass_through]
-    pulled_from = [t for t in task_regions if t.boundary not in passes]
     context = ControllerContext(name=spec.name, params=params, scenario=scenario, model=model,
                                 regions=tuple(control_regions),
-                                task_regions=tuple(pulled_from), q_range=q_range,
+                                task_regions=tuple(task_regions), q_range=q_range,
                                 torque_limit=inputs.torque_limit)
     controller = spec.build(context)
     controller.set_safety(scenario.safety, scenario.dt)  # the hardware call's (step)
