@@ -253,6 +253,7 @@ def run_families(families: str | Sequence[str], robots: Sequence[str],
     base = apply_overrides(base, {"duration": duration})
     if scenario_keys:
         base = apply_overrides(base, dict(scenario_keys))
+        duration = float(base.duration)  # a --set duration=... is the runs' and the report's
     listing = list_robots(list(robots))
     ctrls = list(controllers)
     handles: dict[str, Any] = {}
