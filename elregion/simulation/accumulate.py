@@ -17,11 +17,17 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["SETTLING_BUFFER_BYTES", "MetricsAccumulator"]
+__all__ = ["SETTLING_BUFFER_BYTES", "MetricsAccumulator", "theta_channel"]
 
 SETTLING_BUFFER_BYTES = 64 * 2**20
 """At most this much of Θ̂ (one period of it) is kept for ``theta_settling_s`` [bytes]; a run
 whose period holds more gets a null settling time."""
+
+
+def theta_channel(channels: Any) -> np.ndarray | None:
+    """The adaptive parameters a controller logs: its ``theta`` channel, else ``theta_norm``."""
+    theta = channels.get("theta")
+    return channels.get("theta_norm") if theta is None else theta
 
 
 def _finite(v: float | None) -> float | None:
@@ -74,7 +80,7 @@ class MetricsAccumulator:
         self._last_step: np.ndarray | None = None
         self._effort = [0.0, 0.0, 0.0, 0.0]  # Σ τ², Σ (τ − G)², startup, window (held rows)
         self._inside_held = 0
-        self._pending: tuple[float, float, float, bool, bool] | None = None  # the last row's
+        self._pending: tuple[float, float, bool, bool] | None = None  # the last row's
         self._first_exit: float | None = None
         self._ever_inside = self._ended_inside = False
         self._exit_t = 0.0
@@ -187,12 +193,7 @@ class MetricsAccumulator:
     def _efforts(self, tau: np.ndarray, gravity: np.ndarray, window: np.ndarray) -> None:
         """The held samples (all but the run's last: each torque acts for one period)."""
         dt = self.dt
-        if self._pending is not None:
-            sq, beyond, per_row, in_window, inside = self._pending
-            self._effort[0] += sq
-            self._effort[1] += beyond
-            self._effort[2 if not in_window else 3] += per_row
-            self._inside_held += int(inside)
+        self._hold_pending()  # the previous chunk's last row: not the run's last after all
         body = slice(0, len(tau) - 1)
         diff = tau - gravity
         beyond_rows = np.sum(diff[body] ** 2, axis=1) * dt
@@ -201,14 +202,25 @@ class MetricsAccumulator:
         self._effort[2] += float(np.sum(beyond_rows[~window[body]]))
         self._effort[3] += float(np.sum(beyond_rows[window[body]]))
         self._pending = (float(np.sum(tau[-1] ** 2) * dt), float(np.sum(diff[-1] ** 2) * dt),
-                         float(np.sum(diff[-1] ** 2) * dt), bool(window[-1]), False)
+                         bool(window[-1]), False)
+
+    def _hold_pending(self) -> None:
+        """Count the pending row (the last one fed) as a held sample."""
+        if self._pending is None:
+            return
+        sq, beyond, in_window, inside = self._pending
+        self._effort[0] += sq
+        self._effort[1] += beyond
+        self._effort[3 if in_window else 2] += beyond
+        self._inside_held += int(inside)
+        self._pending = None
 
     def _regions(self, t: np.ndarray, rho: np.ndarray, k: int) -> None:
         inside = np.any(rho < 1.0, axis=1) if rho.shape[1] else np.zeros(k, dtype=bool)
         # The held rows of the chunk (all but its last, which is pending: see _efforts).
         self._inside_held += int(np.sum(inside[:-1]))
         if self._pending is not None:
-            self._pending = (*self._pending[:4], bool(inside[-1]))
+            self._pending = (*self._pending[:3], bool(inside[-1]))
         if self._first_exit is None:
             outside = np.flatnonzero(~inside)
             if len(outside):
@@ -265,13 +277,8 @@ class MetricsAccumulator:
     def finish(self, diverged: bool) -> dict:
         """The metrics of the samples fed so far (:data:`~elregion.simulation.metrics.METRICS`)."""
         k, dt = self.rows, self.dt
-        if k == 1 and self._pending is not None:  # a run of one sample holds it
-            sq, beyond, per_row, in_window, inside = self._pending
-            self._effort[0] += sq
-            self._effort[1] += beyond
-            self._effort[2 if not in_window else 3] += per_row
-            self._inside_held += int(inside)
-            self._pending = None
+        if k == 1:  # a run of one sample holds it
+            self._hold_pending()
         err_sum, err_n, err_max = self._err
         rot_rmse = rot_max = None
         if self._rot is not None:

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from elregion.plants import Plant
-from elregion.simulation.accumulate import MetricsAccumulator
+from elregion.simulation.accumulate import MetricsAccumulator, theta_channel
 from elregion.simulation.build import Setup
 from elregion.trajectories import sample_reference
 
@@ -137,8 +137,8 @@ def run_chunks(setup: Setup, stepper: Plant, steps: int, trajectory: Any, log_ev
         out = loop.run(spec)
         done = int(out["last"]) - lo + 1  # rows of this chunk that ran
         part = {name: out[name][:done] for name in _LOGS if not (name == "rot" and not pose)}
-        part.update({"q_d": ref.q_d[:done], "dq_d": ref.dq_d[:done], "x_d": ref.x_d[:done],
-                     "p_d": ref.p_d[:done], "t": t[:done]})
+        part.update({name: getattr(ref, name)[:done] for name in _REFS})
+        part["t"] = t[:done]
         part["rho"] = np.stack([region.rho_of_states(part["q"]) for region in setup.regions],
                                axis=1) if setup.regions else np.zeros((done, 0))
         parts, column = {}, 0
@@ -147,7 +147,7 @@ def run_chunks(setup: Setup, stepper: Plant, steps: int, trajectory: Any, log_ev
             parts[name] = out["channels"][:done, column:column + size].reshape(done, *ch.shape)
             column += size
         if acc is not None:
-            theta = parts.get("theta", parts.get("theta_norm"))
+            theta = theta_channel(parts)
             acc.add(t=part["t"], p=part["p"], p_d=part["p_d"], tau=part["tau"],
                     tau_cmd=part["tau_cmd"], gravity=part["gravity"], s=part["s"],
                     rho=part["rho"], orientation_error=part.get("rot"), theta=theta,

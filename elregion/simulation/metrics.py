@@ -84,7 +84,7 @@ from typing import Any
 import numpy as np
 
 from elregion.parsing import finite_number
-from elregion.simulation.accumulate import MetricsAccumulator
+from elregion.simulation.accumulate import MetricsAccumulator, theta_channel
 
 __all__ = ["CHATTER_STEP_RATIO", "COMMAND_RATIO_TOLERANCE", "INTEGER_METRICS", "METRICS",
            "ORIENTATION_RMSE_LIMIT_RAD", "POSITION_RMSE_LIMIT_M", "RMSE_WINDOW_START_S",
@@ -210,9 +210,7 @@ def metrics_from_arrays(*, t: np.ndarray, p: np.ndarray, p_d: np.ndarray, tau: n
 
 def compute_metrics(result) -> dict:
     """The metrics of a :class:`~elregion.simulation.loop.SimulationResult`."""
-    theta = result.channels.get("theta")
-    if theta is None:
-        theta = result.channels.get("theta_norm")
+    theta = theta_channel(result.channels)
     return metrics_from_arrays(
         t=result.t, p=result.p, p_d=result.p_d, tau=result.tau, tau_cmd=result.tau_cmd,
         gravity=result.gravity, s=result.s, rho=result.rho, position_axes=result.position_axes,

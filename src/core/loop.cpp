@@ -57,11 +57,12 @@ LoopRun::LoopRun(const LoopSpec& s, Law& controller, PlantEngine& plant, Arm& lo
           "the plant, the controller and the robot need the same joints");
   require(controller.m() == log_arm.m(), "the controller and the robot need the same task space");
   check_constants(s, n);
-  limited_ = s.plant.lower.array().isFinite().any() || s.plant.upper.array().isFinite().any();
+  const bool limited =
+      s.plant.lower.array().isFinite().any() || s.plant.upper.array().isFinite().any();
   q_ = s.q0;
   v_ = s.dq0;
-  excess_ = limited_ ? Vec((s.plant.lower - q_).cwiseMax(q_ - s.plant.upper).cwiseMax(0.0))
-                     : Vec(Vec::Zero(n));
+  excess_ = limited ? Vec((s.plant.lower - q_).cwiseMax(q_ - s.plant.upper).cwiseMax(0.0))
+                    : Vec(Vec::Zero(n));
   seen_q_.resize(delay_ + 1, n);
   seen_v_.resize(delay_ + 1, n);
   controller_.reset();

@@ -67,7 +67,7 @@ class LoopRun {
   Vec q_, v_, excess_;   // the state at sample next_, and the excess of the period ending there
   RowMat seen_q_, seen_v_;  // the last delay + 1 states (a ring: row k % (delay + 1))
   int next_ = 0;
-  bool finished_ = false, limited_ = false;
+  bool finished_ = false;
 };
 
 // The whole run in one chunk (spec.first = 0, steps + 1 rows).
