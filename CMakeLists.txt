@@ -35,15 +35,13 @@ set(Boost_USE_DEBUG_RUNTIME OFF)  # the cmeel build is a release one
 find_package(boost_json CONFIG REQUIRED)
 find_package(Threads REQUIRED)  # the deadline loop's thread (realtime.cpp)
 
-# The units that call Pinocchio (its headers precompiled once for them), and the rest of the
-# core, which sees Eigen only (Eigen's headers precompiled for them).
+# The units that call Pinocchio, and the rest of the core, which sees Eigen only (how each
+# target is compiled: ELREGION_UNITY below).
 add_library(elregion_pinocchio OBJECT src/core/model_io.cpp src/core/arm.cpp
             src/core/measure.cpp)
 target_include_directories(elregion_pinocchio PUBLIC
   "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src/include>")
 target_link_libraries(elregion_pinocchio PUBLIC pinocchio::pinocchio_default)
-target_precompile_headers(elregion_pinocchio PRIVATE <pinocchio/multibody/data.hpp>
-                          <pinocchio/multibody/model.hpp> <Eigen/Dense>)
 # The library C++ programs link (elregion::core, below): libelregion.so in the wheel's
 # elregion/lib, beside its headers (elregion/include) and CMake package (elregion/cmake).
 add_library(elregion_core SHARED $<TARGET_OBJECTS:elregion_pinocchio>
@@ -51,8 +49,6 @@ add_library(elregion_core SHARED $<TARGET_OBJECTS:elregion_pinocchio>
   src/core/afrbc_parts.cpp src/core/afrbc.cpp src/core/baselines.cpp src/core/trajectory.cpp
   src/core/ik.cpp src/core/loop.cpp src/core/controller.cpp src/core/specs.cpp
   src/core/controller_file.cpp src/core/realtime.cpp src/core/safety.cpp)
-target_precompile_headers(elregion_core PRIVATE <Eigen/Dense> <Eigen/SVD> <Eigen/Eigenvalues>
-                          <vector> <string> <memory>)
 set_target_properties(elregion_pinocchio PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(elregion_core PUBLIC
   "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src/include>"
@@ -69,6 +65,23 @@ nanobind_add_module(_core NOMINSIZE NB_STATIC src/python/module.cpp src/python/c
                     src/python/bind_law.cpp src/python/bind_controllers.cpp
                     src/python/bind_paths.cpp)
 target_include_directories(_core PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src/core")
+
+# Two ways to compile the same sources. ELREGION_UNITY (on by default: every `pip install`)
+# compiles each target as one translation unit: Eigen's and Pinocchio's templates are
+# instantiated once instead of once per file, which cuts the CPU of a fresh build by 40 %. Off
+# (the developers' loop, docs/getting-started.md: -Ccmake.define.ELREGION_UNITY=OFF), every file
+# is its own unit, with the headers precompiled once per target, so touching one file
+# recompiles that file alone.
+option(ELREGION_UNITY "compile each target as one translation unit" ON)
+if(ELREGION_UNITY)
+  set_target_properties(elregion_pinocchio elregion_core _core nanobind-static PROPERTIES
+    UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 0)
+else()
+  target_precompile_headers(elregion_pinocchio PRIVATE <pinocchio/multibody/data.hpp>
+                            <pinocchio/multibody/model.hpp> <Eigen/Dense>)
+  target_precompile_headers(elregion_core PRIVATE <Eigen/Dense> <Eigen/SVD> <Eigen/Eigenvalues>
+                            <vector> <string> <memory>)
+endif()
 target_link_libraries(_core PRIVATE elregion_core Boost::json)
 set_target_properties(_core PROPERTIES
   BUILD_RPATH "${CMAKE_CURRENT_BINARY_DIR};${CMEEL_PREFIX}/lib"

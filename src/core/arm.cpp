@@ -17,7 +17,6 @@
 namespace elregion {
 
 namespace {
-constexpr auto kLWA = pin::LOCAL_WORLD_ALIGNED;
 using Ref = Eigen::Ref<const Eigen::VectorXd>;
 }  // namespace
 

@@ -6,6 +6,9 @@
 
 namespace elregion {
 
+// The frame Jacobians' reference frame, as Robot.jacobian gives them.
+constexpr auto kLWA = pin::LOCAL_WORLD_ALIGNED;
+
 struct Arm::Work {
   explicit Work(const pin::Model& model)
       : data(model), J6(Mat::Zero(6, model.nv)), dJ6(Mat::Zero(6, model.nv)),

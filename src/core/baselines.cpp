@@ -2,7 +2,7 @@
 // servo.py state them, operation for operation.
 #include "elregion/baselines.hpp"
 
-#include <Eigen/SVD>
+#include "linalg.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -16,15 +16,16 @@ namespace {
 MatJ pseudo_inverse(const MatJ& A) {
   // Eigen's SVD leaves its results unwritten for a non-finite matrix: NaN instead.
   if (!A.allFinite()) return MatJ::Constant(A.cols(), A.rows(), kNaN);
-  Eigen::JacobiSVD<MatJ> svd(A, Eigen::ComputeThinU | Eigen::ComputeThinV);
-  const VecJ& s = svd.singularValues();
+  VecJ s;
+  MatJ U, V;
+  jacobi_svd(A, Eigen::ComputeThinU | Eigen::ComputeThinV, s, &U, &V);
   const double cutoff = 1e-15 * (s.size() ? s[0] : 0.0);
   VecJ inv = VecJ::Zero(s.size());
   for (Eigen::Index i = 0; i < s.size(); ++i)
     if (s[i] > cutoff) inv[i] = 1.0 / s[i];
-  MatJ Vs = svd.matrixV() * inv.asDiagonal();
+  MatJ Vs = V * inv.asDiagonal();
   MatJ out;
-  out.noalias() = Vs * svd.matrixU().transpose();
+  out.noalias() = Vs * U.transpose();
   return out;
 }
 
@@ -186,14 +187,15 @@ void ServoLaw::compute(double, const VecIn& q, const VecIn& dq, const Reference&
     log[0] = log[1] = kNaN;
     return;
   }
-  Eigen::JacobiSVD<MatJ> svd(J, Eigen::ComputeThinU);
-  const VecJ& sv = svd.singularValues();
+  VecJ sv;
+  MatJ U;
+  jacobi_svd(J, Eigen::ComputeThinU, sv, &U, nullptr);
   const double kappa = condition_number(sv);
   const MatJ J_pinv = pseudo_inverse(J);
   bool approaching = true;  // the probe costs a Jacobian: only where the direction matters
   const double lo = p_.lower_singularity_threshold, hi = p_.hard_stop_singularity_threshold;
   if (lo < kappa && kappa < hi) {
-    TaskVec u = svd.matrixU().col(sv.size() - 1);
+    TaskVec u = U.col(sv.size() - 1);
     const VecJ q_probe = q + J_pinv * (u * p_.singularity_step_scale);
     MatJ J_probe;
     a.jacobian_at(q_probe, J_probe);

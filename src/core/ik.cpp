@@ -8,10 +8,6 @@
 
 namespace elregion {
 
-namespace {
-using TaskMat = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 6, 6>;
-}  // namespace
-
 TaskIK::TaskIK(std::shared_ptr<const ArmModel> model, Vec lower, Vec upper, IKParams params)
     : arm_(std::move(model)), lower_(std::move(lower)), upper_(std::move(upper)),
       params_(params) {
@@ -54,8 +50,9 @@ void TaskIK::damped_solve(const TaskVec& b, Vec& x, TaskVec* y_out) {
     JA_ = arm_.J;
     for (Eigen::Index j = 0; j < JA_.cols(); ++j)
       if (held_[j]) JA_.col(j).setZero();
-    const TaskMat A = JA_ * JA_.transpose();
-    const Eigen::SelfAdjointEigenSolver<TaskMat> eig(A);
+    // On MatJ, the type of the law's eigen-decompositions: Eigen's solver compiled once.
+    const MatJ A = JA_ * JA_.transpose();
+    const Eigen::SelfAdjointEigenSolver<MatJ> eig(A);
     const auto& ev = eig.eigenvalues();
     const double smin2 = std::max(ev.minCoeff(), 0.0);
     const double band2 = params_.band * params_.band;

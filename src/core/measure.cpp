@@ -2,6 +2,7 @@
 // (SingularityMeasure.of_jacobian, value_and_gradient) on Robot.jacobian_and_hessian, the same
 // Pinocchio calls (the kinematic Hessian), the same arithmetic.
 #include "arm_work.hpp"
+#include "linalg.hpp"
 
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
@@ -16,8 +17,6 @@
 namespace elregion {
 
 namespace {
-
-constexpr auto kLWA = pin::LOCAL_WORLD_ALIGNED;
 
 template <typename Matrix>
 double measure_of_any(Measure kind, const Matrix& J) {
@@ -39,6 +38,13 @@ double measure_of_any(Measure kind, const Matrix& J) {
 }
 
 }  // namespace
+
+void jacobi_svd(const MatJ& J, unsigned int options, VecJ& s, MatJ* U, MatJ* V) {
+  Eigen::JacobiSVD<MatJ> svd(J, options);
+  s = svd.singularValues();
+  if (U != nullptr) *U = svd.matrixU();
+  if (V != nullptr) *V = svd.matrixV();
+}
 
 double measure_of(Measure kind, const Mat& J) { return measure_of_any(kind, J); }
 
