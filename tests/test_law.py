@@ -303,10 +303,13 @@ def test_the_torque_budget_and_guard(rng) -> None:
             assert g_share == pytest.approx(w_share, rel=1e-12)
         tau = rng.normal(scale=50, size=n)
         statics = rng.normal(scale=10, size=n)
+        fallback = rng.normal(scale=5, size=n)
         limit = rng.uniform(20, 60, size=n)
+        if rng.random() < 0.3:  # statics the limits cannot hold: the fallback's turn
+            statics[int(rng.integers(n))] = 80.0
         ref = types.SimpleNamespace(torque_limit=limit)
-        w_tau, w_scale = type(twin_afrbc())._within_limits(ref, tau, statics)
-        g_tau, g_scale = law.within_limits(tau, statics, limit)
+        w_tau, w_scale = type(twin_afrbc())._within_limits(ref, tau, statics, fallback)
+        g_tau, g_scale = law.within_limits(tau, statics, fallback, limit)
         _close(g_tau, w_tau)
         assert g_scale == pytest.approx(w_scale, rel=1e-13)
 
@@ -531,3 +534,19 @@ def test_the_whole_compute_and_advance(pair, rng) -> None:
             _close(s_core.q_hat, s_ref.q_hat, rtol=1e-12, atol=1e-14)
             _close(s_core.a_hat, s_ref.a_hat, rtol=1e-9, atol=1e-9)
             assert s_core.a_hat.shape == (ctrl.p.measurement_delay + 1, len(q0))
+
+
+def test_the_guard_holds_the_limits_whenever_the_models_gravity_fits(rng) -> None:
+    # A residual wound up past the limits no longer pins the command above them: the guard
+    # scales around Ĝ then, and only a gravity the limits cannot hold leaves a joint over.
+    for _ in range(200):
+        n = int(rng.integers(1, 8))
+        limit = rng.uniform(20, 60, size=n)
+        gravity = rng.uniform(-0.9, 0.9, size=n) * limit
+        statics = gravity + rng.normal(scale=40, size=n)
+        tau = statics + rng.normal(scale=100, size=n)
+        out, scale = law.within_limits(tau, statics, gravity, limit)
+        assert 0.0 <= scale <= 1.0
+        assert np.all(np.abs(out) <= limit * (1 + 1e-12))
+        if np.all(np.abs(tau) <= limit):
+            assert scale == 1.0 and np.array_equal(out, tau)

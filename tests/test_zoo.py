@@ -632,3 +632,20 @@ def test_the_singular_family_runs_on_two_small_arms_end_to_end(tmp_path, capsys)
                          duration_s=2.0, out=out, workers=1)
     assert again.sweep.ran == [] and len(again.sweep.kept) == 16
     assert again.report.to_json()["rows"] == rows
+
+
+@pytest.mark.slow
+def test_baxters_start_on_its_coupled_set_commands_within_its_limits(tmp_path) -> None:
+    # The singular family's one AFRBC case with a command over a limit in a transient (1.08×,
+    # gravity needing 0.72×): the learned residual had wound up past the limit, and the guard
+    # scaled around it. It now holds Ĝ on that joint and keeps the command within the limits.
+    from elregion.zoo.command import run_case_zoo
+
+    zoo = run_case_zoo("singular", ["baxter"], ["afrbc"], duration_s=10.0, workers=1)
+    rows = [r for r in zoo.report.to_json()["rows"] if r["scenario"] == "start_inside"
+            and r["set"].startswith("external")]
+    assert len(rows) == 1
+    row = rows[0]
+    assert row["max_torque_ratio"] <= 1.0 + 1e-12
+    assert row["status"] == "ok", row["reason"]
+    assert row["time_in_singular_region_s"] > 0  # it did start inside

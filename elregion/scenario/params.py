@@ -267,7 +267,9 @@ class AFRBCParams:
                                   "push and pull's budget, for damping and disturbances [-]",
                                   lo=0, hi=0.9)
     torque_guard: bool = param(True, "bool", "scale the corrective torque (direction kept) "
-                               "whenever the command would exceed a torque limit")
+                               "whenever the command would exceed a torque limit; around "
+                               "Ĝ + Θ̂ᵀξ, or around Ĝ on a joint whose Ĝ + Θ̂ᵀξ the limit "
+                               "cannot hold")
     tuning_filter: float = param(0.02, "float", "time constant of a low-pass on the tuned β/η, "
                               "k_p, k_x [s] (0: none). They depend on velocities, so unfiltered "
                               "they close a fast, high-gain velocity loop that chatters at 1 kHz",

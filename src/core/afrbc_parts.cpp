@@ -121,22 +121,28 @@ double fit_budget(const Damping& d, const MatJ& M, const VecJ& budget, const Vec
   return share;
 }
 
-double within_limits(VecJ& tau, const VecJ& statics, const VecJ& limit) {
+double within_limits(VecJ& tau, const VecJ& statics, const VecJ& fallback, const VecJ& limit) {
   const Eigen::Index n = tau.size();
   bool over = false;
   for (Eigen::Index j = 0; j < n; ++j) over = over || std::abs(tau[j]) > limit[j];
   if (!over) return 1.0;
-  const VecJ corrective = tau - statics;
+  // A joint whose statics the limits cannot hold (a learned residual wound up in a transient)
+  // holds the model's own (Ĝ) where that fits: its residual is then scaled with the rest.
+  VecJ held = statics;
+  for (Eigen::Index j = 0; j < n; ++j)
+    if (!(std::abs(statics[j]) <= limit[j]) && std::abs(fallback[j]) <= limit[j])
+      held[j] = fallback[j];
+  const VecJ corrective = tau - held;
   double room_min = kInf;
   bool nan = false;
   for (Eigen::Index j = 0; j < n; ++j) {
     const double lim = corrective[j] >= 0 ? limit[j] : -limit[j];
-    const double room = corrective[j] != 0 ? (lim - statics[j]) / corrective[j] : kInf;
+    const double room = corrective[j] != 0 ? (lim - held[j]) / corrective[j] : kInf;
     if (std::isnan(room)) nan = true;
     else room_min = std::min(room_min, room);
   }
   const double scale = nan ? kNaN : std::min(std::max(room_min, 0.0), 1.0);
-  tau = statics + scale * corrective;
+  tau = held + scale * corrective;
   return scale;
 }
 

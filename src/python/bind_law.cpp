@@ -260,14 +260,15 @@ void bind_pieces(nb::module_& law) {
           "matrix"_a, "bandwidth"_a, "w_A"_a, "K2"_a, "M"_a, "budget"_a, "c0"_a, "push"_a,
           "pull"_a);
   law.def("within_limits",
-          [](const Vec& tau, const Vec& statics, const Vec& limit) {
+          [](const Vec& tau, const Vec& statics, const Vec& fallback, const Vec& limit) {
             require(tau.size() <= kMaxJoints && statics.size() == tau.size() &&
-                        limit.size() == tau.size(), "tau, statics, limit: (n,) each");
+                        fallback.size() == tau.size() && limit.size() == tau.size(),
+                    "tau, statics, fallback, limit: (n,) each");
             VecJ t = J_(tau);
-            const double scale = within_limits(t, J_(statics), J_(limit));
+            const double scale = within_limits(t, J_(statics), J_(fallback), J_(limit));
             return nb::make_tuple(V_(t), scale);
           },
-          "tau"_a, "statics"_a, "limit"_a);
+          "tau"_a, "statics"_a, "fallback"_a, "limit"_a);
   law.def("virtual_control",
           [](const std::string& mode, const Vec& A1, const Vec& eps_x, const Vec& dx_d,
              const Vec& dq_d, const Vec& v0, double eps) {

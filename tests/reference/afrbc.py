@@ -336,8 +336,9 @@ class ReferenceAFRBC(Controller):
         tau_raw = -self.w_A * A1 - self._damping(terms, z2) + ff - robust
         guard = 1.0
         if self.guard:
-            tau_raw, guard = self._within_limits(tau_raw, residual if terms.G is None
-                                                 else residual + terms.G)
+            tau_raw, guard = self._within_limits(
+                tau_raw, residual if terms.G is None else residual + terms.G,
+                np.zeros_like(residual) if terms.G is None else terms.G)
         tau = self.saturate(tau_raw)
         # The acceleration the model expects from the torque sent, for the next sample's filter
         # (the learned residual Θ̂ᵀξ stands for what the nominal model misses):
@@ -473,16 +474,22 @@ class ReferenceAFRBC(Controller):
         share = float(np.linalg.norm(kept)) / size if size > 0 else 1.0
         return push, self._from_image(kept, M), share
 
-    def _within_limits(self, tau: np.ndarray, static: np.ndarray) -> tuple[np.ndarray, float]:
+    def _within_limits(self, tau: np.ndarray, static: np.ndarray,
+                       fallback: np.ndarray) -> tuple[np.ndarray, float]:
         """τ with its part beyond ``static`` scaled (direction kept) to fit the torque limits.
 
         The last guard of the torque budget: the caps above keep a start inside a region within
         the limits, this keeps anything else (a disturbance, a model error) there too, by one
         factor for every joint rather than by clipping each joint, which would turn the torque.
+        Statics the limits cannot hold themselves (Ĝ + Θ̂ᵀξ with the residual wound up in a
+        transient) give way to ``fallback``, the model's gravity Ĝ, where the limits hold that:
+        the residual is then scaled with the rest.
         """
         over = np.abs(tau) > self.torque_limit
         if not over.any():
             return tau, 1.0
+        swap = ~(np.abs(static) <= self.torque_limit) & (np.abs(fallback) <= self.torque_limit)
+        static = np.where(swap, fallback, static)
         corrective = tau - static
         limit = np.where(corrective >= 0, self.torque_limit, -self.torque_limit)
         with np.errstate(divide="ignore", invalid="ignore"):

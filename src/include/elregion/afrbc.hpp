@@ -200,9 +200,10 @@ struct Damping {
 double fit_budget(const Damping& d, const MatJ& M, const VecJ& budget, const VecJ& c0,
                   VecJ& push, VecJ& pull);
 
-// τ with its part beyond `statics` scaled (direction kept) into the limits
+// τ with its part beyond `statics` scaled (direction kept) into the limits; beyond `fallback`
+// (the model's gravity) where the limits cannot hold `statics` but hold `fallback`
 // (AFRBC._within_limits). Returns the factor (1: untouched).
-double within_limits(VecJ& tau, const VecJ& statics, const VecJ& limit);
+double within_limits(VecJ& tau, const VecJ& statics, const VecJ& fallback, const VecJ& limit);
 
 // v0 = J#(ẋ_d − λ_e Δx) (+ the null-space part of q̇_d), J# damped near a singularity
 // (AFRBC._resolved_rate).
