@@ -458,9 +458,10 @@ void AFRBCLaw::compute(AFRBCWork& w, double t, const VecIn& q_meas, const VecIn&
   const double phi = layer(w, q, h);
   VecJ tau_raw = ((-g.w_A) * A1 - damping_.damp(w.M, z2)) + ff - switching(z2, g.Lambda, phi);
   double guard = 1.0;
-  if (g.guard)
-    guard = within_limits(tau_raw, dynamics ? VecJ(residual + w.G) : residual,
-                          dynamics ? VecJ(w.G) : VecJ(VecJ::Zero(n_)), VecJ(s_.torque_limit));
+  if (g.guard && dynamics)  // the statics, and Ĝ where the limits cannot hold them
+    guard = within_limits(tau_raw, VecJ(residual + w.G), w.G, VecJ(s_.torque_limit));
+  else if (g.guard)
+    guard = within_limits(tau_raw, residual, VecJ::Zero(n_), VecJ(s_.torque_limit));
   const VecJ tau = tau_raw.cwiseMin(s_.torque_limit).cwiseMax(-s_.torque_limit);
   // The acceleration the model expects from the torque sent, for the next sample's filter:
   // M̂⁻¹(τ − Θ̂ᵀξ − Ĉq̇ − Ĝ) from the terms at hand, or ABA where they were not needed.
