@@ -360,6 +360,38 @@ def test_the_kinematic_hessian_and_the_measure_gradient_are_the_python_ones(robo
                                        err_msg=kind)
 
 
+def _snake_urdf(n: int) -> str:
+    """A spatial chain of n revolute joints, axes alternating z and y, 5 cm apart."""
+    parts = ['<?xml version="1.0"?>\n<robot name="snake">', '<link name="base"/>']
+    parent = "base"
+    for i in range(1, n + 1):
+        axis = "0 0 1" if i % 2 else "0 1 0"
+        parts.append(f'<joint name="j{i}" type="revolute"><parent link="{parent}"/>'
+                     f'<child link="l{i}"/><origin xyz="{0.05 if i > 1 else 0.0} 0 0"/>'
+                     f'<axis xyz="{axis}"/><limit lower="-3" upper="3" effort="50" velocity="5"/>'
+                     '</joint>')
+        parts.append(f'<link name="l{i}"><inertial><origin xyz="0.025 0 0"/><mass value="0.1"/>'
+                     '<inertia ixx="1e-5" ixy="0" ixz="0" iyy="1e-5" iyz="0" izz="1e-5"/>'
+                     '</inertial></link>')
+        parent = f"l{i}"
+    return "\n".join(parts + ["</robot>"])
+
+
+def test_the_measure_of_an_arm_of_more_joints_than_the_inline_storage_is_numpys(write_urdf,
+                                                                               rng) -> None:
+    """34 joints, a 6 × 34 Jacobian: past the inline matrices (32), the core reduces J by a QR
+    to its 6 × 6 triangle before the SVD; the singular values are still numpy's."""
+    robot = Robot.from_urdf(write_urdf(_snake_urdf(34)))
+    arm = core.arm(robot)
+    for _ in range(5):
+        q = rng.uniform(robot.sample_lower, robot.sample_upper)
+        J = robot.jacobian_and_hessian(q)[0]
+        assert J.shape == (6, 34)
+        sv = np.linalg.svd(J, compute_uv=False)
+        assert arm.measure("sigma_min", q) == pytest.approx(sv[-1], rel=1e-12)
+        assert arm.measure("manipulability", q) == pytest.approx(np.prod(sv), rel=1e-12)
+
+
 def test_a_redundant_arm_near_its_stretched_set_runs_the_same(write_urdf, monkeypatch) -> None:
     """A planar 3R arm (n = 3 > m = 2) started by its stretched set {q2 = 0, q3 = 0}.
 
