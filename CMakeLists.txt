@@ -35,20 +35,29 @@ set(Boost_USE_DEBUG_RUNTIME OFF)  # the cmeel build is a release one
 find_package(boost_json CONFIG REQUIRED)
 find_package(Threads REQUIRED)  # the deadline loop's thread (realtime.cpp)
 
-# The units that call Pinocchio, and the rest of the core, which sees Eigen only (how each
-# target is compiled: ELREGION_UNITY below).
-add_library(elregion_pinocchio OBJECT src/core/model_io.cpp src/core/arm.cpp
-            src/core/measure.cpp)
-target_include_directories(elregion_pinocchio PUBLIC
-  "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src/include>")
-target_link_libraries(elregion_pinocchio PUBLIC pinocchio::pinocchio_default)
-# The library C++ programs link (elregion::core, below): libelregion.so in the wheel's
-# elregion/lib, beside its headers (elregion/include) and CMake package (elregion/cmake).
+# One compile job per core: on 2 cores the two longest units, the core's (46 s) and Pinocchio's
+# (51 s), run side by side and the bindings follow, instead of ninja's default of three jobs on
+# two cores, which left the core's unit to finish alone (a fresh build's compile 72–79 s → 60 s
+# on this 2-core machine).
+cmake_host_system_information(RESULT ELREGION_CORES QUERY NUMBER_OF_LOGICAL_CORES)
+set_property(GLOBAL APPEND PROPERTY JOB_POOLS elregion_compile=${ELREGION_CORES})
+set(CMAKE_JOB_POOL_COMPILE elregion_compile)
+
+# The library C++ programs link (elregion::core): libelregion.so in the wheel's elregion/lib,
+# beside its headers (elregion/include) and CMake package (elregion/cmake). The rest of the core
+# sees Eigen only; the units that call Pinocchio are the object library elregion_pinocchio (how
+# each target is compiled: ELREGION_UNITY below). The two are defined before the bindings, whose
+# compile ninja then starts after theirs.
 add_library(elregion_core SHARED $<TARGET_OBJECTS:elregion_pinocchio>
   src/core/plant.cpp src/core/fuzzy.cpp src/core/regions.cpp src/core/pull.cpp
   src/core/afrbc_parts.cpp src/core/afrbc.cpp src/core/baselines.cpp src/core/trajectory.cpp
   src/core/ik.cpp src/core/loop.cpp src/core/controller.cpp src/core/specs.cpp
   src/core/controller_file.cpp src/core/realtime.cpp src/core/safety.cpp)
+add_library(elregion_pinocchio OBJECT src/core/model_io.cpp src/core/arm.cpp
+            src/core/measure.cpp)
+target_include_directories(elregion_pinocchio PUBLIC
+  "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src/include>")
+target_link_libraries(elregion_pinocchio PUBLIC pinocchio::pinocchio_default)
 set_target_properties(elregion_pinocchio PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(elregion_core PUBLIC
   "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src/include>"
@@ -65,6 +74,11 @@ nanobind_add_module(_core NOMINSIZE NB_STATIC src/python/module.cpp src/python/c
                     src/python/bind_law.cpp src/python/bind_controllers.cpp
                     src/python/bind_paths.cpp)
 target_include_directories(_core PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src/core")
+# The bindings and nanobind's own library convert arguments and dispatch calls; the law and the
+# loop they call are in elregion_core (-O2). -O1 here compiles them a quarter faster and costs
+# the hardware call from Python (Controller.step) a fraction of a microsecond (`elregion bench`).
+target_compile_options(_core PRIVATE -O1)
+target_compile_options(nanobind-static PRIVATE -O1)
 
 # Two ways to compile the same sources. ELREGION_UNITY (on by default: every `pip install`)
 # compiles each target as one translation unit: Eigen's and Pinocchio's templates are
