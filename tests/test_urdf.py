@@ -288,6 +288,14 @@ def test_full_validation_is_asked_by_name(write_urdf) -> None:
         Robot.from_urdf(EXO_URDF, validate="strict")
 
 
+def test_full_validation_without_yourdfpy_names_the_extra(monkeypatch) -> None:
+    """yourdfpy is the [urdf] extra: without it, validate="full" says how to get it."""
+    monkeypatch.setitem(sys.modules, "yourdfpy", None)  # import yourdfpy -> ImportError
+    with pytest.raises(ImportError, match=r"pip install 'elregion\[urdf\]'"):
+        Robot.from_urdf(EXO_URDF, validate="full")
+    assert Robot.from_urdf(EXO_URDF).n == 2  # the default checks do not need it
+
+
 # ----------------------------------------------------------------------------- hostile input
 def test_a_10_mb_comment_is_accepted(write_urdf) -> None:
     # yourdfpy's lxml parser refused text nodes over 10 MB ("Invalid input object: NoneType").

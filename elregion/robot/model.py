@@ -243,7 +243,7 @@ class Robot:
             q_reference: Full-model configuration at which locked joints are held, shape (nq,)
                 (coupled mimic joints have no entry).
             validate: ``"basic"``: elregion's and urdfdom's checks; ``"full"``: also yourdfpy's
-                (imports yourdfpy and trimesh, about a second).
+                (imports yourdfpy and trimesh, about a second; the ``[urdf]`` extra installs them).
 
         Raises:
             URDFNotFound: The file does not exist or cannot be read.
@@ -257,6 +257,8 @@ class Robot:
             FrameDoesNotMove: A controlled joint never moves the frame.
             InvalidParameter: ``path`` is not a path (URDF text), or a bad ``task``,
                 ``lock``, ``length``, ``q_reference`` or ``validate``.
+            ImportError: ``validate="full"`` without yourdfpy installed (``pip install
+                'elregion[urdf]'``).
         """
         doc = urdf.read_urdf(path, validate=validate)
         return cls._from_document(doc, *urdf.build_document_model(doc), frame=frame, task=task,

@@ -8,7 +8,7 @@ couple). :func:`build_model` makes the Pinocchio model, urdfdom's complaints cau
 error message; :func:`build_visual_model` loads the meshes, refusing special files first.
 
 The default checks need neither yourdfpy nor trimesh (most of a load's time when imported);
-``validate="full"`` adds yourdfpy's validation.
+``validate="full"`` adds yourdfpy's validation (the ``[urdf]`` extra installs it).
 
 Limits, checked before Pinocchio sees the file (module constants; assign to raise them):
     MAX_URDF_BYTES: Largest file read, 32 MiB (example-robot-data's largest URDF is 0.2 MB).
@@ -276,10 +276,15 @@ def validate_with_yourdfpy(where: Path, text: str) -> None:
 
     Raises:
         MalformedURDF: yourdfpy cannot read the text or finds it invalid.
+        ImportError: yourdfpy is not installed (the ``[urdf]`` extra).
     """
     import io
 
-    import yourdfpy
+    try:
+        import yourdfpy
+    except ImportError as e:
+        raise ImportError(f"validate='full' needs yourdfpy: pip install 'elregion[urdf]' ({e})") \
+            from e
 
     try:
         urdf = yourdfpy.URDF.load(
