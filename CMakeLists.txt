@@ -45,16 +45,17 @@ set(CMAKE_JOB_POOL_COMPILE elregion_compile)
 
 # The library C++ programs link (elregion::core): libelregion.so in the wheel's elregion/lib,
 # beside its headers (elregion/include) and CMake package (elregion/cmake). The rest of the core
-# sees Eigen only; the units that call Pinocchio are the object library elregion_pinocchio (how
-# each target is compiled: ELREGION_UNITY below). The two are defined before the bindings, whose
-# compile ninja then starts after theirs.
+# sees Eigen only; the units that call Pinocchio are the object library elregion_pinocchio, with
+# the SVD (linalg.cpp, Eigen only: its 15 s of CPU there balance the two units; how each target
+# is compiled: ELREGION_UNITY below). The two are defined before the bindings, whose compile
+# ninja then starts after theirs.
 add_library(elregion_core SHARED $<TARGET_OBJECTS:elregion_pinocchio>
   src/core/plant.cpp src/core/fuzzy.cpp src/core/regions.cpp src/core/pull.cpp
   src/core/afrbc_parts.cpp src/core/afrbc.cpp src/core/baselines.cpp src/core/trajectory.cpp
   src/core/ik.cpp src/core/loop.cpp src/core/controller.cpp src/core/specs.cpp
   src/core/controller_file.cpp src/core/realtime.cpp src/core/safety.cpp)
 add_library(elregion_pinocchio OBJECT src/core/model_io.cpp src/core/arm.cpp
-            src/core/measure.cpp)
+            src/core/measure.cpp src/core/linalg.cpp)
 target_include_directories(elregion_pinocchio PUBLIC
   "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src/include>")
 target_link_libraries(elregion_pinocchio PUBLIC pinocchio::pinocchio_default)

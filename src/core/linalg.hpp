@@ -1,4 +1,4 @@
-// Private to the core: the one instantiation of Eigen's SVD on inline matrices (in measure.cpp),
+// Private to the core: the one instantiation of Eigen's SVD on inline matrices (in linalg.cpp),
 // which every unit calls instead of compiling its own: Eigen's JacobiSVD is the slowest template
 // of the core to compile.
 #pragma once
