@@ -35,10 +35,10 @@ set(Boost_USE_DEBUG_RUNTIME OFF)  # the cmeel build is a release one
 find_package(boost_json CONFIG REQUIRED)
 find_package(Threads REQUIRED)  # the deadline loop's thread (realtime.cpp)
 
-# One compile job per core: on 2 cores the two longest units, the core's (46 s) and Pinocchio's
-# (51 s), run side by side and the bindings follow, instead of ninja's default of three jobs on
-# two cores, which left the core's unit to finish alone (a fresh build's compile 72–79 s → 60 s
-# on this 2-core machine).
+# One compile job per core: on 2 cores the two longest units, the core's and Pinocchio's (about
+# 50 s of CPU each), run side by side and the bindings follow, instead of ninja's default of
+# three jobs on two cores, which left one unit to finish alone (with the -O1 below, the compile
+# alone on this 2-core machine, old and new interleaved: 72.2 → 64.7 s and 62.5 → 52.8 s).
 cmake_host_system_information(RESULT ELREGION_CORES QUERY NUMBER_OF_LOGICAL_CORES)
 set_property(GLOBAL APPEND PROPERTY JOB_POOLS elregion_compile=${ELREGION_CORES})
 set(CMAKE_JOB_POOL_COMPILE elregion_compile)
@@ -76,8 +76,8 @@ nanobind_add_module(_core NOMINSIZE NB_STATIC src/python/module.cpp src/python/c
                     src/python/bind_paths.cpp)
 target_include_directories(_core PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/src/core")
 # The bindings and nanobind's own library convert arguments and dispatch calls; the law and the
-# loop they call are in elregion_core (-O2). -O1 here compiles them a quarter faster and costs
-# the hardware call from Python (Controller.step) a fraction of a microsecond (`elregion bench`).
+# loop they call are in elregion_core (-O2). -O1 here compiles them a quarter faster; the
+# hardware call from Python (Controller.step, `elregion bench`) showed no difference.
 target_compile_options(_core PRIVATE -O1)
 target_compile_options(nanobind-static PRIVATE -O1)
 
