@@ -485,6 +485,31 @@ def test_a_family_is_a_sweep_of_labelled_runs() -> None:
     assert other.fingerprint() == d.fingerprint()
 
 
+def test_a_controllers_own_keys_reach_its_runs_only() -> None:
+    from elregion.zoo.cases import ZooCase
+    from elregion.zoo.command import split_settings
+    from elregion.zoo.families import family_runs
+
+    shared, own = split_settings(["task_space.tune_kp=false", "afrbc:afrbc.gamma_inertia=600",
+                                  "region_nominal:K2=20:10", "afrbc:plant.delay=1"])
+    assert shared == {"task_space.tune_kp": False}
+    assert own == {"afrbc": {"afrbc.gamma_inertia": 600.0, "plant.delay": 1},
+                   "region_nominal": {"afrbc.K2": (20.0, 10.0)}}
+    late = ZooCase("exo2dof", "stress", "delay_2", overrides={"plant.delay": 2})
+    tuned = {"exo2dof": {"overrides": {"regions.beta": 0.3, "task_space.k_p": 5.0}}}
+    runs, missing = family_runs([late], ["afrbc", "region_nominal", "dls"], tuned, own)
+    assert not missing
+    keys = {r.controller: r.scenario_overrides() for r in runs}
+    # A controller's own key wins over the case's (afrbc's delay 1 over the case's 2).
+    assert keys["afrbc"]["afrbc.gamma_inertia"] == 600.0 and keys["afrbc"]["plant.delay"] == 1
+    assert keys["region_nominal"]["afrbc.K2"] == (20.0, 10.0)
+    assert keys["region_nominal"]["task_space.k_p"] == 5.0
+    assert keys["region_nominal"]["plant.delay"] == 2
+    assert "afrbc.gamma_inertia" not in keys["dls"] and keys["dls"]["plant.delay"] == 2
+    with pytest.raises(InvalidParameter, match="controller's name"):
+        split_settings([":afrbc.gamma=1"])
+
+
 def test_a_family_csv_holds_its_labels_and_resumes(tmp_path) -> None:
     from elregion.simulation.metrics import METRICS
     from elregion.sweep.csvio import read_sweep_csv, write_sweep_csv
@@ -597,6 +622,10 @@ def test_bad_families_are_refused(family, word) -> None:
     ["zoo", "--family", "singular", "--controllers", "nosuch"],
     ["zoo", "--family", "singular", "--robots", "nosuch"],
     ["zoo", "--controllers", "afrbc,region_nominal"],  # tracking: region_tuned is its baseline
+    ["zoo", "--family", "stress", "--set", "nosuch:afrbc.gamma=1"],  # not among --controllers
+    ["zoo", "--family", "stress", "--set", "afrbc:afrbc.gamma=-1"],  # refused before any run
+    ["zoo", "--family", "stress", "--set", "afrbc:nosuch=1"],
+    ["zoo", "--set", "afrbc:afrbc.gamma=1"],  # the tracking family has no own keys
 ])
 def test_cli_bad_family_input_is_one_line_and_exit_2(argv, capsys) -> None:
     assert main(argv) == 2

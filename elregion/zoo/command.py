@@ -219,7 +219,8 @@ def run_case_zoo(families: str | Sequence[str], robots: str | Sequence[str] | No
                  workers: int | None = None, scheduler: str | None = None,
                  progress: Callable[[Any], None] | None = None,
                  stage: Callable[[str], None] | None = None,
-                 settings: Mapping[str, Any] | None = None) -> Any:
+                 settings: Mapping[str, Any] | None = None,
+                 controller_settings: Mapping[str, Mapping[str, Any]] | None = None) -> Any:
     """Run the singular and/or stress families (:mod:`elregion.zoo.families`).
 
     Args:
@@ -232,6 +233,9 @@ def run_case_zoo(families: str | Sequence[str], robots: str | Sequence[str] | No
         workers: Worker processes of the local cluster.
         settings: Scenario keys set on the generic scenario before the cases are made from it
             (``--set``); a case's own keys win.
+        controller_settings: Controller name → scenario keys set on its runs only
+            (``--set afrbc:KEY=VALUE``), over the case's own keys; region_nominal's tuning
+            does not see its keys.
         scheduler: Address of an existing Dask scheduler instead.
         progress: Called with the sweep's progress.
         stage: Called with a line before a long step that is not the sweep.
@@ -260,10 +264,42 @@ def run_case_zoo(families: str | Sequence[str], robots: str | Sequence[str] | No
         raise InvalidParameter("--duration", duration_s, "a run length > 0 [s]")
     return run_families(names_f, list(dict.fromkeys(names)), ctrls, duration_s=duration_s,
                         out=out, workers=workers, scheduler=scheduler, progress=progress,
-                        stage=stage, scenario_keys=settings)
+                        stage=stage, scenario_keys=settings,
+                        controller_keys=controller_settings)
 
 
 # ----------------------------------------------------------------------------- the command
+def _controller_part(text: str) -> str | None:
+    """``afrbc`` of ``afrbc:afrbc.gamma=100``; None for a plain ``KEY=VALUE``."""
+    head = text.split("=", 1)[0]
+    return head.split(":", 1)[0].strip() if ":" in head else None
+
+
+def split_settings(texts: Sequence[str]) -> tuple[dict[str, Any], dict[str, dict[str, Any]]]:
+    """``--set`` texts → the keys of every run, and each controller's own (``NAME:KEY=VALUE``).
+
+    Raises:
+        ConfigError: A bad key or value (:func:`~elregion.scenario.overrides.parse_setting`).
+        InvalidParameter: ``:KEY=VALUE`` without a controller's name.
+    """
+    from elregion.scenario.overrides import parse_setting
+
+    shared: dict[str, Any] = {}
+    own: dict[str, dict[str, Any]] = {}
+    for text in texts:
+        name = _controller_part(text)
+        if name is None:
+            key, value = parse_setting(text)
+            shared[key] = value
+            continue
+        if not name:
+            raise InvalidParameter("--set", text, "NAME:KEY=VALUE with a controller's name "
+                                   "before the colon, or KEY=VALUE")
+        key, value = parse_setting(text.split(":", 1)[1])
+        own.setdefault(name, {})[key] = value
+    return shared, own
+
+
 def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     """Add the ``zoo`` sub-command to ``subparsers``; returns its parser (``func=cmd_zoo``)."""
     p = subparsers.add_parser(
@@ -295,10 +331,12 @@ def add_parser(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="ZOO.csv",
                    help="the rows as a sweep CSV with its sidecar ZOO.csv.json (an existing "
                         "CSV of the same zoo is resumed)")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+    p.add_argument("--set", action="append", default=[], metavar="[NAME:]KEY=VALUE",
                    help="set a scenario key on the generic scenario every case is made from "
                         "(task_space.tune_kp=false, plant.noise_q=0); a case's own keys (its "
-                        "q0, trajectory, perturbation) win; repeatable")
+                        "q0, trajectory, perturbation) win; with NAME: (afrbc:afrbc.gamma="
+                        "100) on that controller's runs only, over the case's keys (singular "
+                        "and stress families); repeatable")
     p.add_argument("--json", metavar="FILE|-", help="write the table as JSON ('-': stdout)")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no table")
     p.set_defaults(func=cmd_zoo)
@@ -317,12 +355,11 @@ def cmd_zoo(args: argparse.Namespace) -> int:
     """
     from elregion.io import OutputSet, check_distinct_outputs, check_output_path, write_json
     from elregion.progress import Progress
-    from elregion.scenario.overrides import parse_setting
     from elregion.sweep import cluster, engine
     from elregion.sweep.csvio import sidecar_path
     from elregion.zoo.families import parse_families
 
-    settings = dict(parse_setting(text) for text in args.set)  # refused before any cluster
+    settings, controller_settings = split_settings(args.set)  # refused before any cluster
     if args.out is not None and str(args.out) == "-":
         raise InvalidOutputPath("--out: the zoo needs a file (it is rewritten and resumed)")
     side = sidecar_path(args.out) if args.out else None
@@ -345,6 +382,10 @@ def cmd_zoo(args: argparse.Namespace) -> int:
         bar.update(p.done, ", ".join(f"{k} {v}" for k, v in p.counts.items()))
 
     families = parse_families(args.family)
+    if controller_settings and families == ("tracking",):
+        raise InvalidParameter("--set", next(t for t in args.set if _controller_part(t)),
+                               "KEY=VALUE: a controller's own keys (NAME:KEY=VALUE) are for "
+                               "the singular and stress families")
     try:
         if families == ("tracking",):
             result = run_zoo(args.robots, args.controllers, duration_s=args.duration,
@@ -356,7 +397,8 @@ def cmd_zoo(args: argparse.Namespace) -> int:
                                   workers=args.workers, scheduler=args.scheduler,
                                   progress=progress, stage=None if args.quiet else
                                   lambda line: print(f"zoo: {line}", file=sys.stderr),
-                                  settings=settings)
+                                  settings=settings,
+                                  controller_settings=controller_settings)
     except engine.SweepInterrupted as e:
         if bar is not None:
             bar.close()
@@ -373,6 +415,8 @@ def cmd_zoo(args: argparse.Namespace) -> int:
     data = result.report.to_json()
     if settings:
         data["settings"] = settings
+    if controller_settings:
+        data["controller_settings"] = controller_settings
     with OutputSet() as outputs:
         if args.json and args.json != "-":
             write_json(outputs.file(args.json, "--json"), data)

@@ -148,14 +148,18 @@ def nominal_setting(scenario: dict) -> dict[str, Any]:
 
 
 def family_runs(cases: Sequence[Any], controllers: Sequence[str],
-                settings: dict[str, dict[str, Any]]) -> tuple[list[Any], list[tuple[Any, str,
-                                                                                    str]]]:
+                settings: dict[str, dict[str, Any]],
+                controller_keys: Mapping[str, Mapping[str, Any]] | None = None
+                ) -> tuple[list[Any], list[tuple[Any, str, str]]]:
     """Each runnable case once per controller; and the runs that cannot be made, with why.
 
     Args:
         cases: :class:`~elregion.zoo.cases.ZooCase` of every robot (skipped ones are left out).
         controllers: The zoo's controller names (:data:`NOMINAL` among them or not).
         settings: Robot → :func:`nominal_setting` (needed for :data:`NOMINAL` only).
+        controller_keys: Controller name → scenario keys set on its runs only
+            (``--set afrbc:KEY=VALUE``), after the case's and the controller's own keys; for
+            :data:`NOMINAL` they are not seen by its tuning on the nominal case.
 
     Returns:
         The :class:`~elregion.zoo.cases.CaseRun` list, and ``(case, controller, reason)`` of
@@ -163,20 +167,22 @@ def family_runs(cases: Sequence[Any], controllers: Sequence[str],
     """
     from elregion.zoo.cases import CaseRun
 
+    own = controller_keys or {}
     runs, missing = [], []
     for case in cases:
         if case.skipped:
             continue
         for c in controllers:
             if c != NOMINAL:
-                runs.append(CaseRun(case, c, {"controller": c}))
+                runs.append(CaseRun(case, c, {"controller": c, **own.get(c, {})}))
                 continue
             found = settings.get(case.robot) or {}
             if found.get("overrides") is None:
                 missing.append((case, c, "region_tuned found no setting on the nominal case: "
                                 + str(found.get("error") or "not tuned")))
                 continue
-            runs.append(CaseRun(case, c, {"controller": "region", **found["overrides"]}))
+            runs.append(CaseRun(case, c, {"controller": "region", **found["overrides"],
+                                          **own.get(c, {})}))
     return runs, missing
 
 
@@ -216,7 +222,9 @@ def run_families(families: str | Sequence[str], robots: Sequence[str],
                  out: str | os.PathLike[str] | None = None, workers: int | None = None,
                  scheduler: str | None = None, progress: Callable[[Any], None] | None = None,
                  stage: Callable[[str], None] | None = None,
-                 scenario_keys: Mapping[str, Any] | None = None) -> FamilyOutcome:
+                 scenario_keys: Mapping[str, Any] | None = None,
+                 controller_keys: Mapping[str, Mapping[str, Any]] | None = None
+                 ) -> FamilyOutcome:
     """Run the case families ``families`` on ``robots`` with ``controllers``.
 
     Args:
@@ -231,6 +239,8 @@ def run_families(families: str | Sequence[str], robots: Sequence[str],
         stage: Called with a line saying what is being done before the runs start.
         scenario_keys: Scenario keys set on the generic scenario before the cases are made
             from it (``--set``); a case's own keys win. region_nominal's tuning sees them too.
+        controller_keys: Controller name → scenario keys set on that controller's runs only
+            (``--set NAME:KEY=VALUE``), over the case's keys (:func:`family_runs`).
 
     Raises:
         InvalidParameter: A family that is not a case family.
@@ -254,6 +264,12 @@ def run_families(families: str | Sequence[str], robots: Sequence[str],
     if scenario_keys:
         base = apply_overrides(base, dict(scenario_keys))
         duration = float(base.duration)  # a --set duration=... is the runs' and the report's
+    own = {c: dict(keys) for c, keys in (controller_keys or {}).items()}
+    for c, keys in own.items():
+        if c not in controllers:
+            raise InvalidParameter("--set", f"{c}:...", "a controller of --controllers "
+                                   f"({', '.join(controllers)}) before the colon")
+        apply_overrides(base, keys)  # a bad value is refused here, not in every run
     listing = list_robots(list(robots))
     ctrls = list(controllers)
     handles: dict[str, Any] = {}
@@ -288,7 +304,7 @@ def run_families(families: str | Sequence[str], robots: Sequence[str],
             settings = _gather(tunings, lambda e: {"overrides": None, "error": e})
             every = [ZooCase.from_data(c) for name in listing.names
                      for c in generated[name]["cases"]]
-            runs, missing = family_runs(every, ctrls, settings)
+            runs, missing = family_runs(every, ctrls, settings, own)
             if runs:
                 definition = case_sweep(base, runs)
                 if out is not None:
