@@ -508,6 +508,8 @@ def test_a_controllers_own_keys_reach_its_runs_only() -> None:
     assert "afrbc.gamma_inertia" not in keys["dls"] and keys["dls"]["plant.delay"] == 2
     with pytest.raises(InvalidParameter, match="controller's name"):
         split_settings([":afrbc.gamma=1"])
+    with pytest.raises(InvalidParameter, match="other than controller"):
+        split_settings(["afrbc:controller=dls"])
 
 
 def test_a_family_csv_holds_its_labels_and_resumes(tmp_path) -> None:

@@ -280,7 +280,8 @@ def split_settings(texts: Sequence[str]) -> tuple[dict[str, Any], dict[str, dict
 
     Raises:
         ConfigError: A bad key or value (:func:`~elregion.scenario.overrides.parse_setting`).
-        InvalidParameter: ``:KEY=VALUE`` without a controller's name.
+        InvalidParameter: ``:KEY=VALUE`` without a controller's name, or
+            ``NAME:controller=...``.
     """
     from elregion.scenario.overrides import parse_setting
 
@@ -296,6 +297,9 @@ def split_settings(texts: Sequence[str]) -> tuple[dict[str, Any], dict[str, dict
             raise InvalidParameter("--set", text, "NAME:KEY=VALUE with a controller's name "
                                    "before the colon, or KEY=VALUE")
         key, value = parse_setting(text.split(":", 1)[1])
+        if key == "controller":
+            raise InvalidParameter("--set", text, f"a scenario key other than controller "
+                                   f"({name}'s runs run {name})")
         own.setdefault(name, {})[key] = value
     return shared, own
 
